@@ -1,0 +1,1 @@
+"""One builder per experiment: ``Make<Experiment>Diagram(scenario, meshcat=None)``."""
