@@ -1,0 +1,1 @@
+"""The patient: limb models that the robots move, healthy or impaired."""
