@@ -1,0 +1,280 @@
+"""Force sensing: a six-axis force/torque sensor at a weld, and paper 000's force scalar."""
+
+import dataclasses as dc
+import math
+import typing
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.math import SpatialForce
+from pydrake.systems.framework import LeafSystem, LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+#: Length of the precomputed noise table of ForceTorqueSensor (samples).
+_NOISE_TABLE = 1 << 15
+
+
+def _check_positive(name, value):
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be a finite value > 0, got {value}")
+
+
+def _check_tare(tare_samples, tare_start):
+    if not (isinstance(tare_samples, (int, np.integer)) and tare_samples >= 1):
+        raise ValueError(f"tare_samples must be an integer >= 1, got {tare_samples}")
+    if not (math.isfinite(tare_start) and tare_start >= 0):
+        raise ValueError(f"tare_start must be a finite time >= 0 s, got {tare_start}")
+
+
+class _Tare:
+    """Start-up calibration shared by the sensing systems: the mean of the first samples.
+
+    Declares one discrete group [sum (6), count] on ``system``. ``accumulate`` adds a finite
+    sample taken at or after ``tare_start`` while fewer than ``tare_samples`` are in; the
+    bias is the running mean (zero before the first sample).
+    """
+
+    def __init__(self, system, tare_samples: int, tare_start: float):
+        self.samples = int(tare_samples)
+        self.start = float(tare_start)
+        self.group = int(system.DeclareDiscreteState(7))
+
+    def accumulate(self, context, discrete_state, sample):
+        """Adds ``sample`` when due; returns the bias including it."""
+        acc = context.get_discrete_state(self.group).get_value()
+        if acc[6] >= self.samples or context.get_time() < self.start - 1e-12:
+            return self._mean(acc)
+        if not all(math.isfinite(float(v)) for v in sample):
+            return self._mean(acc)  # a broken sample never enters the bias
+        new = acc.copy()
+        new[:6] += sample
+        new[6] += 1.0
+        discrete_state.set_value(self.group, new)
+        return self._mean(new)
+
+    @staticmethod
+    def _mean(acc):
+        return acc[:6] / acc[6] if acc[6] > 0 else np.zeros(6)
+
+    def bias(self, context):
+        return self._mean(context.get_discrete_state(self.group).get_value())
+
+    def done(self, context) -> bool:
+        return context.get_discrete_state(self.group).get_value()[6] >= self.samples
+
+
+@TemplateSystem.define("RepresentativeForce_")
+def RepresentativeForce_(T):
+    class Impl(LeafSystem_[T]):
+        """The representative force scalar of paper 000, section IV-B (i)-(ii).
+
+        .. pydrake_system::
+
+            name: RepresentativeForce
+            input_ports:
+            - wrench
+            output_ports:
+            - force
+
+        The torques of the sensor wrench [Mx, My, Mz, Fx, Fy, Fz] (Drake SpatialForce
+        order, the paper's [F; M] reordered here, at the sensor) become equivalent forces
+        F_eqx = My / l_eq_z, F_eqy = Mz / l_eq_x, F_eqz = Mx / l_eq_y, with l_eq_x, l_eq_y,
+        l_eq_z the foot's length, the foot's width and the tibia's length (Fig. 3); the
+        output is F = ||[Fx, Fy, Fz, F_eqx, F_eqy, F_eqz]||.
+
+        With ``tare=True`` the wrench's bias is the mean of its first ``tare_samples``
+        samples, taken every ``time_step`` from ``tare_start`` on (the calibration at the
+        start of each experiment), and subtracted before the norm; until the first sample
+        no bias is removed. A non-finite wrench gives a non-finite force (the gate
+        downstream treats it as abnormal) and never enters the bias.
+
+        Supports scalar conversion (float, AutoDiffXd, Expression); the norm has no
+        derivative at zero wrench.
+
+        Args:
+            l_eq_x, l_eq_y, l_eq_z: equivalent lengths in m (> 0).
+            tare: subtract the start-up bias (off by default).
+            time_step: sampling period of the tare in s, in (0, 0.1].
+            tare_samples: samples averaged into the bias (>= 1).
+            tare_start: time of the first tare sample in s (>= 0).
+
+        References:
+            Escarabajal et al., IEEE RA-L 8(7), 2023, section IV-B, Fig. 3.
+        """
+
+        def _construct(
+            self,
+            l_eq_x: float,
+            l_eq_y: float,
+            l_eq_z: float,
+            tare: bool = False,
+            time_step: float = 0.01,
+            tare_samples: int = 1,
+            tare_start: float = 0.0,
+            converter=None,
+        ):
+            LeafSystem_[T].__init__(self, converter)
+            for name, value in (("l_eq_x", l_eq_x), ("l_eq_y", l_eq_y), ("l_eq_z", l_eq_z)):
+                _check_positive(name, value)
+            if not (math.isfinite(time_step) and 0 < time_step <= 0.1):
+                raise ValueError(f"time_step must be in (0, 0.1] s, got {time_step}")
+            _check_tare(tare_samples, tare_start)
+            self._args = (l_eq_x, l_eq_y, l_eq_z, bool(tare), time_step, tare_samples, tare_start)
+            # [tau_x, tau_y, tau_z, f_x, f_y, f_z] -> [Fx, Fy, Fz, My/lz, Mz/lx, Mx/ly]
+            scale = np.zeros((6, 6))
+            scale[0, 3] = scale[1, 4] = scale[2, 5] = 1.0
+            scale[3, 1] = 1.0 / l_eq_z
+            scale[4, 2] = 1.0 / l_eq_x
+            scale[5, 0] = 1.0 / l_eq_y
+            self._scale = scale
+            self._wrench = self.DeclareVectorInputPort("wrench", 6)
+            self._tare = None
+            if tare:
+                self._tare = _Tare(self, tare_samples, tare_start)
+                self.DeclarePeriodicDiscreteUpdateEvent(
+                    period_sec=time_step, offset_sec=0.0, update=self._sample
+                )
+            self.DeclareVectorOutputPort("force", 1, self._calc_force)
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, *other._args, converter=converter)
+
+        def _sample(self, context, discrete_state):
+            self._tare.accumulate(context, discrete_state, self._wrench.Eval(context))
+
+        def _calc_force(self, context, output):
+            w = self._wrench.Eval(context)
+            if self._tare is not None:
+                w = w - self._tare.bias(context)
+            v = self._scale @ w
+            output.SetAtIndex(0, np.sqrt(v.dot(v)))
+
+    return Impl
+
+
+RepresentativeForce = RepresentativeForce_[None]
+
+
+@dc.dataclass(frozen=True)
+class ForceTorqueSensorParams:
+    """Parameters of ForceTorqueSensor.
+
+    Attributes:
+        time_step: sampling period in s, in (0, 0.1].
+        tare: subtract the start-up bias (mean of ``tare_samples`` samples from
+            ``tare_start`` on).
+        tare_samples: samples averaged into the bias (>= 1).
+        tare_start: time of the first tare sample in s (>= 0). The plant's reaction forces
+            are zero before its first step, so the default skips the sample at t = 0.
+        noise_std: standard deviation of white Gaussian noise per component, in SpatialForce
+            order [Mx, My, Mz, Fx, Fy, Fz] (N m, N), each >= 0.
+        cutoff_hz: first-order low-pass cutoff in Hz (> 0), or None for no filter; it must
+            lie below the Nyquist frequency 1 / (2 time_step).
+        seed: seed of the noise sequence.
+    """
+
+    time_step: float = 0.01
+    tare: bool = False
+    tare_samples: int = 1
+    tare_start: float = 0.01
+    noise_std: typing.Tuple[float, float, float, float, float, float] = (0.0,) * 6
+    cutoff_hz: typing.Optional[float] = None
+    seed: int = 0
+
+    def __post_init__(self):
+        if not (math.isfinite(self.time_step) and 0 < self.time_step <= 0.1):
+            raise ValueError(f"time_step must be in (0, 0.1] s, got {self.time_step}")
+        _check_tare(self.tare_samples, self.tare_start)
+        std = tuple(float(v) for v in self.noise_std)
+        if len(std) != 6 or not all(math.isfinite(v) and v >= 0 for v in std):
+            raise ValueError(f"noise_std must be 6 finite values >= 0, got {self.noise_std}")
+        object.__setattr__(self, "noise_std", std)
+        if self.cutoff_hz is not None:
+            _check_positive("cutoff_hz", self.cutoff_hz)
+            nyquist = 0.5 / self.time_step
+            if not self.cutoff_hz < nyquist:
+                raise ValueError(
+                    f"cutoff_hz must be below the Nyquist frequency {nyquist} Hz, "
+                    f"got {self.cutoff_hz}"
+                )
+
+
+class ForceTorqueSensor(LeafSystem):
+    """Six-axis force/torque sensor at a weld joint of a MultibodyPlant.
+
+    .. pydrake_system::
+
+        name: ForceTorqueSensor
+        input_ports:
+        - reaction_forces
+        output_ports:
+        - wrench
+
+    Every ``time_step`` it samples the plant's joint reaction forces (connect
+    ``plant.get_reaction_forces_output_port()``) at ``weld_joint``. Drake reports
+    F_CJc_Jc, the spatial force on the joint's child body at the child frame Jc, expressed
+    in Jc. The sensor outputs the wrench that the child side (the load: boot and limb)
+    exerts on the parent side (the robot), -F_CJc_Jc: about Jc's origin, expressed in Jc,
+    in SpatialForce order [Mx, My, Mz, Fx, Fy, Fz]. With the limb hanging still on the
+    sensor it reads the limb's weight share along gravity, as a real sensor under the load.
+    Then, in order: the start-up bias is removed (``tare``), noise is added (a table drawn
+    once from ``seed``, so runs repeat) and the first-order filter runs. The output is
+    state: it lags the plant by at most one sample, like a sampled sensor, and forms no
+    algebraic loop.
+
+    Args:
+        plant: the finalized MultibodyPlant holding ``weld_joint``.
+        weld_joint: the joint between the robot (parent) and the sensor's load (child).
+        params: see ForceTorqueSensorParams.
+    """
+
+    def __init__(self, plant, weld_joint, params: ForceTorqueSensorParams = ForceTorqueSensorParams()):
+        super().__init__()
+        if not plant.is_finalized():
+            raise ValueError("plant must be finalized before a ForceTorqueSensor reads it")
+        self._joint_index = int(weld_joint.index())
+        if self._joint_index >= plant.num_joints():
+            raise ValueError(f"weld_joint {weld_joint.name()} is not a joint of plant")
+        self._params = params
+        self._reactions = self.DeclareAbstractInputPort(
+            "reaction_forces", AbstractValue.Make([SpatialForce()])
+        )
+        self._tare = _Tare(self, params.tare_samples, params.tare_start) if params.tare else None
+        if params.cutoff_hz is None:
+            self._alpha = 0.0
+        else:
+            self._alpha = math.exp(-2.0 * math.pi * params.cutoff_hz * params.time_step)
+        self._noise = None
+        if any(params.noise_std):
+            rng = np.random.default_rng(params.seed)
+            self._noise = rng.standard_normal((_NOISE_TABLE, 6)) * np.asarray(params.noise_std)
+        self._count = int(self.DeclareDiscreteState(1))
+        wrench = self.DeclareDiscreteState(6)
+        self._wrench = int(wrench)
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=params.time_step, offset_sec=0.0, update=self._sample
+        )
+        self.DeclareStateOutputPort("wrench", wrench)
+
+    @property
+    def params(self) -> ForceTorqueSensorParams:
+        return self._params
+
+    def _sample(self, context, discrete_state):
+        F = self._reactions.Eval(context)[self._joint_index]
+        raw = -np.concatenate([F.rotational(), F.translational()])
+        w = raw
+        if self._tare is not None:
+            w = raw - self._tare.accumulate(context, discrete_state, raw)
+        k = int(context.get_discrete_state(self._count).get_value()[0])
+        if self._noise is not None:
+            w = w + self._noise[k % _NOISE_TABLE]
+        if self._alpha:
+            prev = context.get_discrete_state(self._wrench).get_value()
+            w = self._alpha * prev + (1.0 - self._alpha) * w if k > 0 else w
+        discrete_state.set_value(self._wrench, w)
+        discrete_state.set_value(self._count, [k + 1.0])
+
+    def tare_done(self, context) -> bool:
+        """True once the bias holds all its samples (always True without tare)."""
+        return self._tare is None or self._tare.done(context)
