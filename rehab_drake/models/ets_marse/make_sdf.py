@@ -321,10 +321,12 @@ def MakeEtsMarseSdf(dims: EtsMarseDimensions = EtsMarseDimensions()) -> str:
     X_W0[np.abs(X_W0) < 1e-15] = 0.0
     # link_0: DH frame 0, fixed to the world, with a column down to the floor.
     z0 = X_W0_XYZ[2]
-    base_visuals = _visual("column", f"-0.12 0.0 {_f(-z0 / 2 - 0.05)} 0 0 0", _box((0.08, 0.08, z0 + 0.1)), _GREY)
-    base_visuals += _visual("arm", *_bar((-0.12, 0, -0.1), (0, 0, -0.1), 0.04), _GREY)
-    base_visuals += _visual("floor_plate", f"-0.12 0 {_f(-z0)} 0 0 0", _box((0.4, 0.4, 0.02)), _DARK)
-    out.append(_link_xml("link_0", f"{_pose_text(X_W0)}", None, 5.0, (-0.12, 0, -0.5), (0.1, 0.1, 1.0), base_visuals))
+    # (frame 0 has z down: +z goes toward the floor.) A column behind the user's shoulder.
+    base_visuals = _visual("column", f"-0.25 0.15 {_f(z0 / 2 - 0.1)} 0 0 0", _box((0.08, 0.08, z0 + 0.2)), _GREY)
+    base_visuals += _visual("boom", *_bar((-0.25, 0.15, -0.1), (0, 0.15, -0.1), 0.04), _GREY)
+    base_visuals += _visual("boom2", *_bar((0, 0.15, -0.1), (0, 0, -0.1), 0.04), _GREY)
+    base_visuals += _visual("floor_plate", f"-0.25 0.15 {_f(z0)} 0 0 0", _box((0.4, 0.4, 0.02)), _DARK)
+    out.append(_link_xml("link_0", f"{_pose_text(X_W0)}", None, 5.0, (-0.25, 0.15, 0.5), (0.1, 0.1, 1.0), base_visuals))
     out.append(
         '    <joint name="world_weld" type="fixed">\n'
         "      <parent>world</parent>\n      <child>link_0</child>\n    </joint>\n"
