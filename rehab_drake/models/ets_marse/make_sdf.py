@@ -107,10 +107,11 @@ VELOCITY_LIMIT = tuple(
 #: Viscous friction of the harmonic drives (N m s/rad), a plausible small value.
 JOINT_DAMPING = (0.5, 0.5, 0.05, 0.3, 0.05, 0.05, 0.05)
 
-#: Plant PD gains (drake:controller_gains): about 5 Hz bandwidth, critically damped, on the
-#: reflected plus link inertia of each joint.
-PD_KP = (4700.0, 4700.0, 110.0, 3100.0, 100.0, 100.0, 100.0)
-PD_KD = (300.0, 300.0, 7.0, 200.0, 6.3, 6.3, 6.3)
+#: Plant PD gains (drake:controller_gains), critically damped on the reflected plus link
+#: inertia of each joint: about 5 Hz on joints 1, 2, 4 and 9-15 Hz on the light EC-45 joints
+#: (so the forearm's weight and a 10 N band hold them within a few mrad).
+PD_KP = (4700.0, 4700.0, 1000.0, 3100.0, 300.0, 300.0, 300.0)
+PD_KD = (300.0, 300.0, 21.0, 200.0, 11.0, 11.0, 11.0)
 
 
 @dc.dataclass(frozen=True)
