@@ -22,13 +22,12 @@ microseconds with N = 1000, as a control step needs.
 
 import dataclasses as dc
 import math
+import typing
 
 import numpy as np
 
 # Relative weight below which a kernel is left out of the local sum: exp(-_TAIL).
 _TAIL = 80.0
-# Weight of the first and last samples in the least-squares fit (see fit_rdmp).
-_ENDPOINT_WEIGHT = 1e3
 
 
 def _as_2d(positions) -> np.ndarray:
@@ -50,7 +49,11 @@ class RdmpModel:
         weights: (N, n) weights w_i of every degree of freedom.
         alpha_x: decay of the canonical system used for the fit.
         duration: length of the demonstration in seconds (the nominal tau).
-        y0: (n,) start of the demonstration; g: (n,) its goal (eqs. 2-3).
+        y0: (n,) start of the demonstration (eq. 2).
+        g: (n,) goal (eq. 3). None (fit_rdmp's choice) takes the goal the fitted path
+            reaches, y_0 + f_p(x_f) - f_p(x_0): then k_s = 1 and y_x(x) is the fit itself,
+            starting exactly at y_0 and ending within the fit error of the last sample.
+            Another goal rescales the path by eq. 3.
     """
 
     centers: np.ndarray
@@ -59,7 +62,7 @@ class RdmpModel:
     alpha_x: float
     duration: float
     y0: np.ndarray
-    g: np.ndarray
+    g: typing.Optional[np.ndarray] = None
 
     def __post_init__(self):
         c = np.asarray(self.centers, float)
@@ -82,8 +85,7 @@ class RdmpModel:
             raise ValueError(f"duration must be > 0 s, got {self.duration}")
         n = w.shape[1]
         y0 = np.broadcast_to(np.asarray(self.y0, float), (n,)).copy()
-        g = np.broadcast_to(np.asarray(self.g, float), (n,)).copy()
-        for name, value in (("centers", c), ("sigmas", s), ("weights", w), ("y0", y0), ("g", g)):
+        for name, value in (("centers", c), ("sigmas", s), ("weights", w), ("y0", y0)):
             value.setflags(write=False)
             object.__setattr__(self, name, value)
         # Increasing copies for searchsorted, and the local window half-width.
@@ -106,11 +108,29 @@ class RdmpModel:
         f0 = self.evaluate(c[0])[0]
         ff = self.evaluate(c[-1])[0]
         denom = ff - f0
-        # eq. 3; a degree of freedom whose demonstration ends where it starts has 0/0 here:
-        # its scale is 1 (y_x = f_p(x) - f_p(x_0) + y_0 reproduces the demonstration).
-        span = np.maximum(np.abs(w).max(axis=0), 1.0)
-        flat = np.abs(denom) < 1e-9 * span
-        k_s = np.where(flat, 1.0, (g - y0) / np.where(flat, 1.0, denom))
+        if self.g is None:
+            g = y0 + denom
+        else:
+            g = np.broadcast_to(np.asarray(self.g, float), (n,)).copy()
+            if not np.all(np.isfinite(g)):
+                raise ValueError("g must be finite")
+        g.setflags(write=False)
+        object.__setattr__(self, "g", g)
+        # eq. 3. The fitted goal y_0 + f_p(x_f) - f_p(x_0) has k_s = 1 exactly (fit_rdmp
+        # uses it); another goal rescales the path, which a degree of freedom whose
+        # demonstration ends where it starts (f_p(x_f) = f_p(x_0): 0/0) cannot do.
+        span = np.maximum(np.ptp(w, axis=0), 1e-300)
+        same = np.abs((g - y0) - denom) <= 1e-9 * span
+        flat = np.abs(denom) < 1e-3 * span
+        bad = ~same & flat
+        if np.any(bad):
+            raise ValueError(
+                f"g of degree(s) of freedom {np.flatnonzero(bad).tolist()} cannot differ from "
+                "the demonstrated goal: those demonstrations end where they start, so eq. 3's "
+                "scale is 0/0"
+            )
+        k_s = np.ones(n)
+        k_s[~same] = (g - y0)[~same] / denom[~same]
         k_s.setflags(write=False)
         object.__setattr__(self, "k_s", k_s)
         object.__setattr__(self, "_f0", f0)
@@ -317,14 +337,10 @@ def fit_rdmp(
     else:
         psi = np.exp(q.min(axis=1, keepdims=True) - q)
         phi = psi / psi.sum(axis=1, keepdims=True)
-        # The start and the goal enter eq. 3 (k_s): weigh them so that the fit passes
-        # through both (k_s = 1 to ~1e-9), instead of scaling the whole path by their error.
-        row_w = np.ones(T)
-        row_w[[0, -1]] = _ENDPOINT_WEIGHT
-        phi_w = phi * row_w[:, None]
         lam = ridge * float(np.mean(phi**2)) * T
-        a = phi_w.T @ phi_w + lam * np.eye(n_basis)
-        weights = np.linalg.solve(a, phi_w.T @ (y * row_w[:, None]))
+        a = phi.T @ phi + lam * np.eye(n_basis)
+        weights = np.linalg.solve(a, phi.T @ y)
+
     return RdmpModel(
         centers=centers,
         sigmas=sigmas,
@@ -332,5 +348,4 @@ def fit_rdmp(
         alpha_x=float(alpha_x),
         duration=float(tau),
         y0=y[0],
-        g=y[-1],
     )

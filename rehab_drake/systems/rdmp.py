@@ -249,10 +249,13 @@ class ReversibleDmp(LeafSystem):
         K, D, tau = context.get_numeric_parameter(self._param_index).get_value()
         x, xdot, y, yd, ydd = self._on_path(phase, nu_prev, 0.0, m.alpha_x / tau)
         n = self._n
+        for name, value in (("position", position), ("velocity", velocity)):
+            if value is not None:
+                value = np.asarray(value, float)
+                if value.shape != (n,) or not np.all(np.isfinite(value)):
+                    raise ValueError(f"{name} must be a finite array of size {n}, got {value}")
         e = np.zeros(n) if position is None else np.asarray(position, float) - y
         edot = np.zeros(n) if velocity is None else np.asarray(velocity, float) - yd
-        if e.shape != (n,) or edot.shape != (n,) or not np.all(np.isfinite(np.r_[e, edot])):
-            raise ValueError(f"position and velocity must be finite arrays of size {n}")
         context.SetDiscreteState(self._phase, [x])
         context.SetDiscreteState(self._position, y + e)
         context.SetDiscreteState(self._velocity, yd + edot)

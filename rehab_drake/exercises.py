@@ -1,0 +1,92 @@
+"""Exercise trajectories designed with the physiotherapist (the input p_d of paper 000, eq. 19)."""
+
+import dataclasses as dc
+import math
+
+import numpy as np
+
+
+@dc.dataclass(frozen=True)
+class KneeExtensionPathParams:
+    """The knee extension of paper 000, section IV-C, in platform coordinates.
+
+    The paper calls the path semicircular, from [X_m, Z_m] = [-0.18, 0.9] m to [0.0, 0.9] m
+    with theta = psi = 0, 21.5 s long at a nominal 0.015 m/s. Its authors' reference
+    (``shared/reference/lower_limb_pr4_facts.md``) holds still about 1.5 s at each end and
+    dips to Z_m = 0.825 m midway: a half ellipse with semi-axes 0.09 m (X) and 0.075 m (Z).
+    It is traversed at a constant angular rate with raised-cosine ramps, so position,
+    velocity and acceleration are continuous; the mean speed over the motion is 0.014 m/s.
+
+    Attributes:
+        start: [X_m, Z_m] of the start, m.
+        end: [X_m, Z_m] of the end, m (same Z_m as the start).
+        z_dip: lowest Z_m, reached midway, m (below the endpoints).
+        duration: total length in s (the reference has 2152 samples at 10 ms: 21.51 s).
+        hold: still time at each end, s.
+        ramp: duration of each speed ramp, s.
+        dt: sample time, s.
+    """
+
+    start: tuple = (-0.18, 0.9)
+    end: tuple = (0.0, 0.9)
+    z_dip: float = 0.825
+    duration: float = 21.51
+    hold: float = 1.5
+    ramp: float = 2.0
+    dt: float = 0.01
+
+    def __post_init__(self):
+        start = tuple(float(v) for v in self.start)
+        end = tuple(float(v) for v in self.end)
+        if len(start) != 2 or len(end) != 2:
+            raise ValueError(f"start and end must be [X_m, Z_m] pairs, got {start}, {end}")
+        object.__setattr__(self, "start", start)
+        object.__setattr__(self, "end", end)
+        if abs(start[1] - end[1]) > 1e-12:
+            raise ValueError(f"start and end must share Z_m, got {start[1]} and {end[1]}")
+        if not abs(end[0] - start[0]) > 0:
+            raise ValueError("start and end must differ in X_m")
+        if not self.z_dip < start[1]:
+            raise ValueError(f"z_dip must be below the endpoints' Z_m {start[1]}, got {self.z_dip}")
+        if not (math.isfinite(self.dt) and 0 < self.dt <= 0.1):
+            raise ValueError(f"dt must be in (0, 0.1] s, got {self.dt}")
+        if not (self.hold >= 0 and self.ramp > 0):
+            raise ValueError(f"hold must be >= 0 and ramp > 0 s, got {self.hold}, {self.ramp}")
+        if not self.duration > 2 * (self.hold + self.ramp):
+            raise ValueError(
+                f"duration must exceed 2 (hold + ramp) = {2 * (self.hold + self.ramp)} s, "
+                f"got {self.duration}"
+            )
+
+
+def _progress(t, t0, t1, ramp):
+    """s(t) in [0, 1]: zero before t0, one after t1, constant rate between cosine ramps."""
+    t = np.clip(np.asarray(t, float), t0, t1) - t0
+    T = t1 - t0
+    v = 1.0 / (T - ramp)  # cruise rate so that the ramps plus cruise cover s = 1
+    s = np.where(
+        t < ramp,
+        v * (t / 2 - ramp / (2 * np.pi) * np.sin(np.pi * t / ramp)),
+        np.where(
+            t > T - ramp,
+            1.0 - v * ((T - t) / 2 - ramp / (2 * np.pi) * np.sin(np.pi * (T - t) / ramp)),
+            v * (t - ramp / 2),
+        ),
+    )
+    return s
+
+
+def KneeExtensionPath(params: KneeExtensionPathParams = KneeExtensionPathParams()):
+    """Samples the knee-extension path: returns (t (T,), pose (T, 4) = [X_m, Z_m, theta, psi])."""
+    p = params
+    n = int(round(p.duration / p.dt)) + 1
+    t = np.arange(n) * p.dt
+    s = _progress(t, p.hold, p.duration - p.hold, p.ramp)
+    a = 0.5 * (p.end[0] - p.start[0])
+    xc = 0.5 * (p.end[0] + p.start[0])
+    b = p.start[1] - p.z_dip
+    angle = np.pi * s
+    pose = np.zeros((n, 4))
+    pose[:, 0] = xc - a * np.cos(angle)
+    pose[:, 1] = p.start[1] - b * np.sin(angle)
+    return t, pose
