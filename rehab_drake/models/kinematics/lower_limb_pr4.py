@@ -404,3 +404,68 @@ class LowerLimbPr4Kinematics:
         out["rpu_prismatic"] = q[3]
         out["rpu_universal"] = np.array([X[2] - alpha, X[3]])
         return out
+
+
+# --------------------------------------------------------------------------------------
+# Helpers on a MultibodyPlant holding the model (rehab_drake/models/lower_limb_pr4).
+
+#: Actuated joints, in the order of q.
+ACTUATED_JOINTS = ("ups1_prismatic", "ups2_prismatic", "ups3_prismatic", "rpu_prismatic")
+
+
+def _tree_values(pose, kinematics=None):
+    kin = kinematics or LowerLimbPr4Kinematics()
+    kin.check_limits(pose)
+    return kin.tree_positions(pose)
+
+
+def SetLowerLimbPr4DefaultPose(plant, model_instance, pose, kinematics=None) -> None:
+    """Sets the default positions of every joint of the robot to platform ``pose``.
+
+    All loops close exactly there (the passive joints come from ``tree_positions``).
+    Raises ValueError naming the limb if the pose is out of reach.
+    """
+    for name, value in _tree_values(pose, kinematics).items():
+        plant.GetJointByName(name, model_instance).set_default_positions(np.atleast_1d(value))
+
+
+def SetLowerLimbPr4Pose(plant, context, model_instance, pose, kinematics=None) -> None:
+    """Sets the robot's joint positions in ``context`` to platform ``pose`` (velocities kept)."""
+    q = plant.GetPositions(context).copy()
+    for name, value in _tree_values(pose, kinematics).items():
+        joint = plant.GetJointByName(name, model_instance)
+        q[joint.position_start():joint.position_start() + joint.num_positions()] = np.atleast_1d(value)
+    plant.SetPositions(context, q)
+
+
+def ActuatedJointPositions(plant, context, model_instance) -> np.ndarray:
+    """q = [q1, q2, q3, q4], the leg lengths read from the plant's prismatic joints."""
+    return np.array([plant.GetJointByName(n, model_instance).get_translation(context)
+                     for n in ACTUATED_JOINTS])
+
+
+def PlatformPose(plant, context, model_instance) -> np.ndarray:
+    """[X_m, Z_m, theta, psi] of the platform body in ``context`` (world = base frame)."""
+    X_WP = plant.EvalBodyPoseInWorld(context, plant.GetBodyByName("platform", model_instance))
+    return PoseFromTransform(X_WP)
+
+
+def LoopClosureGaps(plant, context, model_instance, geometry=None) -> np.ndarray:
+    """Distance (m) between each UPS rod's spherical-joint centre and its platform point M_i
+    (the three ball constraints of the model), shape (3,)."""
+    M = (geometry or LowerLimbPr4Geometry()).p_PM
+    X_WP = plant.EvalBodyPoseInWorld(context, plant.GetBodyByName("platform", model_instance))
+    gaps = []
+    for i in range(3):
+        rod = plant.GetBodyByName(f"ups{i + 1}_rod", model_instance)
+        p_W = plant.EvalBodyPoseInWorld(context, rod).translation()
+        gaps.append(np.linalg.norm(p_W - X_WP.multiply(M[i])))
+    return np.array(gaps)
+
+
+def ActuatorOrder(plant, model_instance) -> list:
+    """Names of the joints of the robot's actuators, in the order of its desired-state port."""
+    names = []
+    for index in plant.GetJointActuatorIndices(model_instance):
+        names.append(plant.get_joint_actuator(index).joint().name())
+    return names

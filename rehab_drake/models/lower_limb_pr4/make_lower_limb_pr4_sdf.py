@@ -21,8 +21,8 @@ read through ``LowerLimbPr4Geometry``. The tree (world = base frame, z up):
 
 Choices where the facts are silent (stated here and in the report): body shapes and inertias
 (uniform cylinders/boxes of the given masses), the sensor's mass (0.9 kg, roughly a Schunk
-FTN-Delta with its flanges) and height, the boot's shape, the PD gains (kp = 2e5 N/m,
-kd = 4e3 N s/m on every actuator, stiffer and better damped than the lab's PID, whose integral
+FTN-Delta with its flanges) and height, the boot's shape, the PD gains (kp = 1e6 N/m,
+kd = 2e4 N s/m on every actuator, stiffer and better damped than the lab's PID, whose integral
 term the plant's PD lacks), effort limits (3000 N).
 """
 
@@ -54,8 +54,8 @@ ANKLE_ABOVE_SOLE = 0.07
 #: Boot strap frame (ankle centre) in the boot frame (origin at the sensor's top face).
 P_BOOT_STRAP = (0.0, 0.0, SOLE_THICKNESS + ANKLE_ABOVE_SOLE)
 
-KP = 2.0e5
-KD = 4.0e3
+KP = 1.0e6
+KD = 2.0e4
 EFFORT = 3000.0
 
 #: Passive joints: no actuator (effort 0), no position limit.
