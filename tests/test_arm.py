@@ -58,7 +58,11 @@ def test_params_validate(cls, kwargs, field):
 
 def test_paper_003_defaults():
     p = HumanPathForceParams()
-    assert p.amplitude == 0.10 and p.omega == pytest.approx(2 * math.pi) and p.period == pytest.approx(1.0)
+    assert (
+        p.amplitude == 0.10
+        and p.omega == pytest.approx(2 * math.pi)
+        and p.period == pytest.approx(1.0)
+    )
     X0, V0 = p.path(0.0)
     np.testing.assert_allclose(X0, [0, 0], atol=1e-15)  # eq. 25 starts at the origin
     np.testing.assert_allclose(V0, [0, 0.1 * 2 * math.pi])
@@ -96,7 +100,7 @@ def test_eq11_sign_as_printed_reverses_the_force():
     a = _hman_user(HumanPathForceParams())
     b = _hman_user(HumanPathForceParams(sign_as_printed=True))
     forces = []
-    for diagram, context, plant, _, human_sys, _, _ in (a, b):
+    for _diagram, context, plant, _, human_sys, _, _ in (a, b):
         plant.SetPositions(plant.GetMyContextFromRoot(context), [0.05, 0.02])
         context.SetTime(0.2)
         forces.append(_eval(human_sys, context))
@@ -127,11 +131,14 @@ def test_eq12_disturbance_as_printed_and_periodic():
     xd = np.array([0.08, -0.02, 0.2, 0.4])
     desired.get_mutable_source_value(desired.GetMyMutableContextFromRoot(context)).set_value(xd)
     f = _eval(dist_sys, context)
-    expected = [20.0, 40.0] * (np.array([0.1, -0.05]) - xd[:2]) + [2.0, 4.0] * (np.array([0.3, 0.1]) - xd[2:])
+    expected = [20.0, 40.0] * (np.array([0.1, -0.05]) - xd[:2]) + [2.0, 4.0] * (
+        np.array([0.3, 0.1]) - xd[2:]
+    )
     np.testing.assert_allclose(f, expected, rtol=1e-12, atol=1e-14)
     # pushes away from the robot's reference (velocity equal): the sign as printed
     desired.get_mutable_source_value(desired.GetMyMutableContextFromRoot(context)).set_value(
-        np.array([0.08, -0.02, 0.3, 0.1]))
+        np.array([0.08, -0.02, 0.3, 0.1])
+    )
     f = _eval(dist_sys, context)
     assert f @ (np.array([0.1, -0.05]) - xd[:2]) > 0
     # periodic: with X_d from the eq. 25 circle, f(t + T) = f(t) at a fixed handle state
@@ -140,7 +147,8 @@ def test_eq12_disturbance_as_printed_and_periodic():
     for t in (0.21, 1.21, 2.21):
         X_d, V_d = p.path(t)
         desired.get_mutable_source_value(desired.GetMyMutableContextFromRoot(context)).set_value(
-            np.concatenate([X_d, V_d]))
+            np.concatenate([X_d, V_d])
+        )
         vals.append(_eval(dist_sys, context))
     np.testing.assert_allclose(vals[1], vals[0], atol=1e-9)
     np.testing.assert_allclose(vals[2], vals[0], atol=1e-9)
@@ -151,14 +159,19 @@ def test_spatial_force_output_applies_the_force_at_the_grip():
     plant.SetPositions(plant.GetMyContextFromRoot(context), [0.05, 0.05])
     context.SetTime(0.25)
     f = _eval(human_sys, context)
-    applied = human_sys.GetOutputPort("spatial_forces").Eval(human_sys.GetMyContextFromRoot(context))
+    applied = human_sys.GetOutputPort("spatial_forces").Eval(
+        human_sys.GetMyContextFromRoot(context)
+    )
     assert len(applied) == 1
     assert applied[0].body_index == plant.GetBodyByName("handle", model).index()
     np.testing.assert_allclose(applied[0].F_Bq_W.translational(), [f[0], f[1], 0.0])
     np.testing.assert_allclose(applied[0].F_Bq_W.rotational(), np.zeros(3))
     p_origin = PlanarOrigin(plant, model)
     np.testing.assert_allclose(
-        p_origin, plant.GetFrameByName("handle_point", model).CalcPoseInWorld(plant.CreateDefaultContext()).translation()
+        p_origin,
+        plant.GetFrameByName("handle_point", model)
+        .CalcPoseInWorld(plant.CreateDefaultContext())
+        .translation(),
     )
 
 
@@ -188,7 +201,9 @@ def _ets_intent(params):
 
 
 def test_user_intent_force_profile():
-    params = UserIntentParams(stiffness=100.0, damping=0.0, max_force=10.0, ramp_time=0.5, start_time=0.2)
+    params = UserIntentParams(
+        stiffness=100.0, damping=0.0, max_force=10.0, ramp_time=0.5, start_time=0.2
+    )
     diagram, context, intent, p_WH = _ets_intent(params)
     d = np.asarray(params.p_WTarget) - p_WH
     context.SetTime(0.1)
@@ -203,10 +218,14 @@ def test_user_intent_force_profile():
         assert np.linalg.norm(f) == pytest.approx(10.0, rel=1e-12)  # saturated
     np.testing.assert_allclose(f / np.linalg.norm(f), d / np.linalg.norm(d), atol=1e-12)
     # unsaturated near the target: K (p_target - p)
-    near = UserIntentParams(p_WTarget=tuple(p_WH + [0.02, -0.01, 0.03]), damping=0.0, start_time=0.0)
+    near = UserIntentParams(
+        p_WTarget=tuple(p_WH + [0.02, -0.01, 0.03]), damping=0.0, start_time=0.0
+    )
     diagram, context, intent, _ = _ets_intent(near)
     context.SetTime(5.0)
-    np.testing.assert_allclose(_eval(intent, context), 100.0 * np.array([0.02, -0.01, 0.03]), atol=1e-9)
+    np.testing.assert_allclose(
+        _eval(intent, context), 100.0 * np.array([0.02, -0.01, 0.03]), atol=1e-9
+    )
 
 
 def test_elastic_band_requires_unfinalized_plant():

@@ -6,7 +6,6 @@ import re
 
 import numpy as np
 import pytest
-from pydrake.math import RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import WeldJoint
 from pydrake.systems.analysis import Simulator
@@ -52,9 +51,9 @@ def test_loads_with_mobility_7_actuators_and_sensor_weld(plant_kin):
         assert actuator.effort_limit() == make_sdf.EFFORT_LIMIT[i]
         assert actuator.has_controller()
         assert actuator.default_gear_ratio() == make_sdf.GEAR_RATIO[i]
-    assert [a.effort_limit() for a in map(plant.get_joint_actuator, plant.GetJointActuatorIndices())] == [
-        54.0, 54.0, 11.0, 28.0, 11.0, 11.0, 11.0
-    ]
+    assert [
+        a.effort_limit() for a in map(plant.get_joint_actuator, plant.GetJointActuatorIndices())
+    ] == [54.0, 54.0, 11.0, 28.0, 11.0, 11.0, 11.0]
     weld = plant.GetJointByName("ft_sensor_weld")
     assert isinstance(weld, WeldJoint)
     assert weld.parent_body().name() == "link_7" and weld.child_body().name() == "ft_sensor"
@@ -80,7 +79,9 @@ def test_plant_fk_equals_dh_fk_at_random_configurations(plant_kin):
         for i, T in enumerate(frames, start=1):
             X = plant.GetFrameByName(f"link_{i}").CalcPose(context, kin.base_frame)
             worst = max(worst, np.abs(X.GetAsMatrix4() - T).max())
-        worst = max(worst, np.abs(kin.handle_pose(q).GetAsMatrix4() - make_sdf.DhHandlePose(q)).max())
+        worst = max(
+            worst, np.abs(kin.handle_pose(q).GetAsMatrix4() - make_sdf.DhHandlePose(q)).max()
+        )
     assert worst < 1e-9
 
 
@@ -95,7 +96,9 @@ def test_dh_transform_is_craig_modified_convention():
     Rz[0:2, 0:2] = [[math.cos(theta), -math.sin(theta)], [math.sin(theta), math.cos(theta)]]
     Tz = np.eye(4)
     Tz[2, 3] = d
-    np.testing.assert_allclose(make_sdf.DhLinkTransform(alpha, a, theta, d), Rx @ Tx @ Rz @ Tz, atol=1e-15)
+    np.testing.assert_allclose(
+        make_sdf.DhLinkTransform(alpha, a, theta, d), Rx @ Tx @ Rz @ Tz, atol=1e-15
+    )
 
 
 def test_joint_sign_conventions(plant_kin):
@@ -110,7 +113,9 @@ def test_joint_sign_conventions(plant_kin):
     # Arm hanging straight: the grip is d1 + d3 + d5 + handle_offset below frame 0.
     dims = make_sdf.EtsMarseDimensions()
     np.testing.assert_allclose(
-        kin.handle_position(np.zeros(7)), [0, 0, dims.d1 + dims.d3 + dims.d5 + dims.handle_offset], atol=1e-12
+        kin.handle_position(np.zeros(7)),
+        [0, 0, dims.d1 + dims.d3 + dims.d5 + dims.handle_offset],
+        atol=1e-12,
     )
 
 
@@ -195,10 +200,13 @@ def test_singular_and_unreachable_requests_raise(plant_kin):
 
 def _tracking_run(duration_scale=1.0, time_step=1e-3):
     builder = DiagramBuilder()
-    plant, _, model = AddEtsMarseWithBand(builder, time_step, ElasticBandParams(), arm_visuals=False)
+    plant, _, model = AddEtsMarseWithBand(
+        builder, time_step, ElasticBandParams(), arm_visuals=False
+    )
     kin = EtsMarseKinematics(plant, model)
-    traj = MakeSquareJointTrajectory(kin, segment_time=2.0 * duration_scale,
-                                     approach_time=1.5 * duration_scale, hold_time=0.3)
+    traj = MakeSquareJointTrajectory(
+        kin, segment_time=2.0 * duration_scale, approach_time=1.5 * duration_scale, hold_time=0.3
+    )
     source = builder.AddSystem(TrajectorySource(traj, 1))
     builder.Connect(source.get_output_port(), plant.get_desired_state_input_port(model))
     log_q = builder.AddSystem(VectorLogSink(14, publish_period=0.01))
@@ -219,8 +227,10 @@ def test_pd_tracks_the_table2_square_within_limits():
     assert err.max() < 0.01, f"tracking error {err.max():.4f} rad"
     assert np.all(q >= kin.lower[:, None] - 1e-6) and np.all(q <= kin.upper[:, None] + 1e-6)
     # Cartesian: the handle within 5 mm of the desired handle path throughout
-    cart = [np.linalg.norm(kin.handle_position(q[:, k]) - kin.handle_position(q_des[:, k]))
-            for k in range(0, q.shape[1], 5)]
+    cart = [
+        np.linalg.norm(kin.handle_position(q[:, k]) - kin.handle_position(q_des[:, k]))
+        for k in range(0, q.shape[1], 5)
+    ]
     assert max(cart) < 0.005, f"handle error {max(cart):.4f} m"
     # back at point A at the end, within 5 mm
     p_end = kin.handle_position(q[:, -1])
@@ -238,7 +248,9 @@ def test_sensor_reads_the_band_force_with_robot_held_still():
     hold = builder.AddSystem(ConstantVectorSource(np.concatenate([q_hold, np.zeros(7)])))
     builder.Connect(hold.get_output_port(), plant.get_desired_state_input_port(model))
     weld = plant.GetJointByName("ft_sensor_weld")
-    sensor = builder.AddSystem(ForceTorqueSensor(plant, weld, ForceTorqueSensorParams(time_step=1e-3)))
+    sensor = builder.AddSystem(
+        ForceTorqueSensor(plant, weld, ForceTorqueSensorParams(time_step=1e-3))
+    )
     builder.Connect(plant.get_reaction_forces_output_port(), sensor.get_input_port())
     plant.SetDefaultPositions(model, q_hold)
     diagram = builder.Build()
@@ -262,7 +274,9 @@ def test_sensor_reads_the_band_force_with_robot_held_still():
     assert np.linalg.norm(f_measured_W - f_expected_W) < 0.01 * np.linalg.norm(f_band)
     # along the band, weight removed: k * stretch within 1 %
     along = (f_measured_W - m_load * np.array([0, 0, -9.81])) @ (d / L)
-    assert abs(along - band.stiffness * (L - band.rest_length)) < 0.01 * band.stiffness * (L - band.rest_length)
+    assert abs(along - band.stiffness * (L - band.rest_length)) < 0.01 * band.stiffness * (
+        L - band.rest_length
+    )
 
 
 def RecordedAnimation(html: str) -> bytes:

@@ -11,7 +11,12 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.multibody.tree import WeldJoint
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantValueSource, ConstantVectorSource, TrajectorySource, VectorLogSink
+from pydrake.systems.primitives import (
+    ConstantValueSource,
+    ConstantVectorSource,
+    TrajectorySource,
+    VectorLogSink,
+)
 
 from rehab_drake.diagrams.showcase import RecordShowcase
 from rehab_drake.diagrams.showcase_hman import AddHman, CircleTrajectory
@@ -65,7 +70,9 @@ def _circle_run(duration, omega=2 * math.pi, human_speed_ratio=1.0):
     traj = CircleTrajectory(omega=omega, duration=duration)
     source = builder.AddSystem(TrajectorySource(traj, 1))
     builder.Connect(source.get_output_port(), plant.get_desired_state_input_port(model))
-    _, dist = AddHmanUser(builder, plant, model, HumanPathForceParams(omega=omega * human_speed_ratio))
+    _, dist = AddHmanUser(
+        builder, plant, model, HumanPathForceParams(omega=omega * human_speed_ratio)
+    )
     builder.Connect(source.get_output_port(), dist.GetInputPort("desired_state"))
     log = builder.AddSystem(VectorLogSink(4, publish_period=0.005))
     builder.Connect(plant.get_state_output_port(model), log.get_input_port())
@@ -113,8 +120,11 @@ def test_sensor_reads_a_force_applied_at_the_handle():
     source = builder.AddSystem(ConstantValueSource(AbstractValue.Make([applied])))
     builder.Connect(source.get_output_port(), plant.get_applied_spatial_force_input_port())
     sensor = builder.AddSystem(
-        ForceTorqueSensor(plant, plant.GetJointByName("ft_sensor_weld", model),
-                          ForceTorqueSensorParams(time_step=1e-3))
+        ForceTorqueSensor(
+            plant,
+            plant.GetJointByName("ft_sensor_weld", model),
+            ForceTorqueSensorParams(time_step=1e-3),
+        )
     )
     builder.Connect(plant.get_reaction_forces_output_port(), sensor.get_input_port())
     sim = Simulator(builder.Build())

@@ -28,14 +28,17 @@ from rehab_drake.models.ets_marse.make_sdf import EtsMarseDimensions
 from rehab_drake.models.kinematics.ets_marse import EtsMarseKinematics
 
 #: Table 2 of paper 002 (cm -> m), in DH frame 0: points A, B, C, D.
-TABLE2_POINTS = np.array(
-    [
-        [28.67, 2.51, 37.08],
-        [28.67, -12.51, 37.08],
-        [43.67, -12.51, 27.08],
-        [43.67, 2.51, 27.08],
-    ]
-) / 100.0
+TABLE2_POINTS = (
+    np.array(
+        [
+            [28.67, 2.51, 37.08],
+            [28.67, -12.51, 37.08],
+            [43.67, -12.51, 27.08],
+            [43.67, 2.51, 27.08],
+        ]
+    )
+    / 100.0
+)
 
 #: Start posture (rad): shoulder flexed 20°, elbow flexed 80°, the rest neutral.
 REST_POSTURE = np.radians([0.0, 20.0, 0.0, 80.0, 0.0, 0.0, 0.0])
@@ -43,8 +46,12 @@ REST_POSTURE = np.radians([0.0, 20.0, 0.0, 80.0, 0.0, 0.0, 0.0])
 _SKIN = np.array([0.93, 0.76, 0.63, 1.0])
 
 
-def AddEtsMarseWithBand(builder, time_step: float = 1e-3, band: ElasticBandParams | None = None,
-                        arm_visuals: bool = True):
+def AddEtsMarseWithBand(
+    builder,
+    time_step: float = 1e-3,
+    band: ElasticBandParams | None = None,
+    arm_visuals: bool = True,
+):
     """Adds a discrete plant with ETS-MARSE (and the elastic band if ``band``), finalized.
 
     Returns ``(plant, scene_graph, model_instance)``. ``arm_visuals`` adds the user's upper
@@ -63,23 +70,34 @@ def AddEtsMarseWithBand(builder, time_step: float = 1e-3, band: ElasticBandParam
 def _AddArmVisuals(plant, model, dims: EtsMarseDimensions = EtsMarseDimensions()):
     body = lambda name: plant.GetBodyByName(name, model)  # noqa: E731
     plant.RegisterVisualGeometry(
-        body("link_3"), RigidTransform([0, 0, -dims.d3 / 2]), Capsule(0.045, dims.d3 - 0.06),
-        "user_upper_arm", _SKIN,
+        body("link_3"),
+        RigidTransform([0, 0, -dims.d3 / 2]),
+        Capsule(0.045, dims.d3 - 0.06),
+        "user_upper_arm",
+        _SKIN,
     )
     plant.RegisterVisualGeometry(
-        body("link_5"), RigidTransform([0, 0, -dims.d5 / 2]), Capsule(0.035, dims.d5 - 0.05),
-        "user_forearm", _SKIN,
+        body("link_5"),
+        RigidTransform([0, 0, -dims.d5 / 2]),
+        Capsule(0.035, dims.d5 - 0.05),
+        "user_forearm",
+        _SKIN,
     )
     plant.RegisterVisualGeometry(
-        body("link_7"), RigidTransform([dims.handle_offset * 0.6, 0, 0]), Box(0.10, 0.03, 0.085),
-        "user_hand", _SKIN,
+        body("link_7"),
+        RigidTransform([dims.handle_offset * 0.6, 0, 0]),
+        Box(0.10, 0.03, 0.085),
+        "user_hand",
+        _SKIN,
     )
     world = plant.world_body()
     shirt = np.array([0.35, 0.55, 0.45, 1.0])
-    plant.RegisterVisualGeometry(world, RigidTransform([-0.04, 0.19, 0.82]), Box(0.22, 0.36, 0.62),
-                                 "user_torso", shirt)
-    plant.RegisterVisualGeometry(world, RigidTransform([0.0, 0.19, 1.30]), Sphere(0.10),
-                                 "user_head", _SKIN)
+    plant.RegisterVisualGeometry(
+        world, RigidTransform([-0.04, 0.19, 0.82]), Box(0.22, 0.36, 0.62), "user_torso", shirt
+    )
+    plant.RegisterVisualGeometry(
+        world, RigidTransform([0.0, 0.19, 1.30]), Sphere(0.10), "user_head", _SKIN
+    )
 
 
 def MakeSquareJointTrajectory(

@@ -26,11 +26,17 @@ from rehab_drake.limbs.arm import AddHmanUser, HumanPathForceParams, PlanarOrigi
 from rehab_drake.models import AddRobot
 
 
-def CircleTrajectory(amplitude: float = 0.10, omega: float = 2 * math.pi, duration: float = 5.0,
-                     sample_period: float = 0.005) -> PiecewisePolynomial:
+def CircleTrajectory(
+    amplitude: float = 0.10,
+    omega: float = 2 * math.pi,
+    duration: float = 5.0,
+    sample_period: float = 0.005,
+) -> PiecewisePolynomial:
     """Eq. 25, ``x = A (1 - cos wt), y = A sin wt``, as a cubic Hermite spline (exact rates)."""
     if not (amplitude > 0 and omega > 0 and duration > 0):
-        raise ValueError(f"amplitude, omega, duration must be > 0, got {amplitude}, {omega}, {duration}")
+        raise ValueError(
+            f"amplitude, omega, duration must be > 0, got {amplitude}, {omega}, {duration}"
+        )
     t = np.arange(0.0, duration + sample_period / 2, sample_period)
     X = np.vstack([amplitude * (1 - np.cos(omega * t)), amplitude * np.sin(omega * t)])
     V = np.vstack([amplitude * omega * np.sin(omega * t), amplitude * omega * np.cos(omega * t)])
@@ -43,8 +49,11 @@ def AddHman(builder, time_step: float = 1e-3):
     model = AddRobot(plant, "hman")
     # The user's hand on the grip (visual only).
     plant.RegisterVisualGeometry(
-        plant.GetBodyByName("handle", model), RigidTransform([0, 0, 0.11]), Sphere(0.035),
-        "user_hand", np.array([0.93, 0.76, 0.63, 1.0]),
+        plant.GetBodyByName("handle", model),
+        RigidTransform([0, 0, 0.11]),
+        Sphere(0.035),
+        "user_hand",
+        np.array([0.93, 0.76, 0.63, 1.0]),
     )
     plant.Finalize()
     return plant, scene_graph, model
@@ -66,8 +75,13 @@ def MakeShowcaseDiagram(meshcat=None, time_step: float = 1e-3, duration: float =
         )
         origin = PlanarOrigin(plant, model)
         t = np.linspace(0, 2 * math.pi, 121)
-        circle = np.vstack([origin[0] + 0.1 * (1 - np.cos(t)), origin[1] + 0.1 * np.sin(t),
-                            np.full_like(t, origin[2])])
+        circle = np.vstack(
+            [
+                origin[0] + 0.1 * (1 - np.cos(t)),
+                origin[1] + 0.1 * np.sin(t),
+                np.full_like(t, origin[2]),
+            ]
+        )
         meshcat.SetLine("eq25_circle", circle, 4.0, Rgba(0.1, 0.7, 0.2, 1.0))
         SetCamera(meshcat, [-0.30, -0.50, 1.25], [0.10, 0.0, 0.82])
     return builder.Build(), duration

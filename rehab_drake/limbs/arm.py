@@ -239,7 +239,10 @@ class UserIntentForce(_HandleForceSource):
     """
 
     def __init__(
-        self, plant, model_instance, params: UserIntentParams = UserIntentParams(),
+        self,
+        plant,
+        model_instance,
+        params: UserIntentParams = UserIntentParams(),
         target_from_input: bool = False,
     ):
         body, p_BQ = HandleGripPoint(plant, model_instance)
@@ -256,9 +259,7 @@ class UserIntentForce(_HandleForceSource):
             return np.zeros(3)
         tau = min(1.0, (t - p.start_time) / p.ramp_time)
         s = 3 * tau**2 - 2 * tau**3
-        target = (
-            self._target.Eval(context) if self._target is not None else np.asarray(p.p_WTarget)
-        )
+        target = self._target.Eval(context) if self._target is not None else np.asarray(p.p_WTarget)
         p_WQ, v_WQ = self._grip_state(context)
         f = p.stiffness * (target - p_WQ) - p.damping * v_WQ
         norm = np.linalg.norm(f)
@@ -288,8 +289,13 @@ def _connect_forces(builder, plant, systems, name):
 
 
 def AddUserIntentForce(
-    builder, plant, model_instance, params: UserIntentParams = UserIntentParams(),
-    target_from_input: bool = False, connect: bool = True, name: str = "user_intent",
+    builder,
+    plant,
+    model_instance,
+    params: UserIntentParams = UserIntentParams(),
+    target_from_input: bool = False,
+    connect: bool = True,
+    name: str = "user_intent",
 ) -> UserIntentForce:
     """Adds a ``UserIntentForce`` named ``name``, wired to the plant.
 
@@ -443,7 +449,8 @@ class HumanPathForce(_HandleForceSource):
         self._origin = np.asarray(origin, float)[:2].copy()
         self._K = np.array([params.stiffness_x, params.stiffness_y])
         self.DeclareVectorOutputPort(
-            "human_desired_position", 2,
+            "human_desired_position",
+            2,
             lambda c, o: o.SetFromVector(self.params.path(c.get_time())[0]),
             prerequisites_of_calc={self.time_ticket()},
         )
@@ -501,7 +508,9 @@ class PathDisturbanceForce(_HandleForceSource):
 
 
 def AddHmanUser(
-    builder, plant, model_instance,
+    builder,
+    plant,
+    model_instance,
     human: HumanPathForceParams = HumanPathForceParams(),
     disturbance: PathDisturbanceParams | None = PathDisturbanceParams(),
     connect: bool = True,

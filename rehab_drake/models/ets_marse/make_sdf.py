@@ -33,7 +33,7 @@ d3 = upper arm (shoulder to elbow centre) = 0.3255 m, d5 = forearm (elbow to wri
 0.2555 m; handle (grip axis) 0.4 of the hand length beyond the wrist centre along x7 =
 0.0756 m. d1 = 0: frame 0 is put at the glenohumeral centre (``d1`` along the vertical joint-1
 axis is the mounting offset between the robot's base frame and the shoulder; with the base
-frame at the shoulder centre Table 2's points are reached with the elbow flexed 60-100°).
+frame at the shoulder centre Table 2's points are reached with the elbow flexed 73-88°).
 
 Joint limits (DH angles, chosen inside the normal adult ranges of motion of the American
 Academy of Orthopaedic Surgeons, Greene & Heckman, *The Clinical Measurement of Joint Motion*,
@@ -323,11 +323,25 @@ def MakeEtsMarseSdf(dims: EtsMarseDimensions = EtsMarseDimensions()) -> str:
     # link_0: DH frame 0, fixed to the world, with a column down to the floor.
     z0 = X_W0_XYZ[2]
     # (frame 0 has z down: +z goes toward the floor.) A column behind the user's shoulder.
-    base_visuals = _visual("column", f"-0.25 0.15 {_f(z0 / 2 - 0.1)} 0 0 0", _box((0.08, 0.08, z0 + 0.2)), _GREY)
+    base_visuals = _visual(
+        "column", f"-0.25 0.15 {_f(z0 / 2 - 0.1)} 0 0 0", _box((0.08, 0.08, z0 + 0.2)), _GREY
+    )
     base_visuals += _visual("boom", *_bar((-0.25, 0.15, -0.1), (0, 0.15, -0.1), 0.04), _GREY)
     base_visuals += _visual("boom2", *_bar((0, 0.15, -0.1), (0, 0, -0.1), 0.04), _GREY)
-    base_visuals += _visual("floor_plate", f"-0.25 0.15 {_f(z0)} 0 0 0", _box((0.4, 0.4, 0.02)), _DARK)
-    out.append(_link_xml("link_0", f"{_pose_text(X_W0)}", None, 5.0, (-0.25, 0.15, 0.5), (0.1, 0.1, 1.0), base_visuals))
+    base_visuals += _visual(
+        "floor_plate", f"-0.25 0.15 {_f(z0)} 0 0 0", _box((0.4, 0.4, 0.02)), _DARK
+    )
+    out.append(
+        _link_xml(
+            "link_0",
+            f"{_pose_text(X_W0)}",
+            None,
+            5.0,
+            (-0.25, 0.15, 0.5),
+            (0.1, 0.1, 1.0),
+            base_visuals,
+        )
+    )
     out.append(
         '    <joint name="world_weld" type="fixed">\n'
         "      <parent>world</parent>\n      <child>link_0</child>\n    </joint>\n"
@@ -342,7 +356,12 @@ def MakeEtsMarseSdf(dims: EtsMarseDimensions = EtsMarseDimensions()) -> str:
     sensor_visuals = _visual("ft_sensor", "0 0 0.0075 0 0 0", _cyl(0.02, 0.015), _SILVER)
     out.append(
         _link_xml(
-            "ft_sensor", f"{_f(h)} 0 -0.05 0 0 0", "link_7", 0.05, (0, 0, 0.0075), (0.04, 0.04, 0.015),
+            "ft_sensor",
+            f"{_f(h)} 0 -0.05 0 0 0",
+            "link_7",
+            0.05,
+            (0, 0, 0.0075),
+            (0.04, 0.04, 0.015),
             sensor_visuals,
         )
     )
@@ -350,7 +369,13 @@ def MakeEtsMarseSdf(dims: EtsMarseDimensions = EtsMarseDimensions()) -> str:
     handle_visuals = _visual("grip", "0 0 0.035 0 0 0", _cyl(0.016, 0.07), _ORANGE)
     out.append(
         _link_xml(
-            "handle", "0 0 0.015 0 0 0", "ft_sensor", 0.08, (0, 0, 0.035), (0.032, 0.032, 0.07), handle_visuals
+            "handle",
+            "0 0 0.015 0 0 0",
+            "ft_sensor",
+            0.08,
+            (0, 0, 0.035),
+            (0.032, 0.032, 0.07),
+            handle_visuals,
         )
     )
     out.append(_weld_xml("handle_weld", "ft_sensor", "handle"))

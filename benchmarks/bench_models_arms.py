@@ -1,0 +1,103 @@
+"""Speed of ETS-MARSE and H-MAN with their limbs under the plant's PD (run on demand).
+
+    .venv/bin/python benchmarks/bench_models_arms.py
+
+For each robot and time step: simulated seconds per wall second of a 10 s run, the largest
+joint / handle tracking error, and the loop-closure gap (both robots are serial chains with
+no constraints: the gap is 0 by construction, reported for the table of issue 3). ETS-MARSE
+traces Table 2's square with the elastic band attached; H-MAN traces the circle of eq. 25 with
+the human force of eq. 11 (same speed) and the disturbance of eq. 12. Also prints the
+Jacobian's condition number and smallest singular value along the ETS-MARSE path.
+"""
+
+import time
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import TrajectorySource, VectorLogSink
+
+from rehab_drake.diagrams.showcase_ets_marse import AddEtsMarseWithBand, MakeSquareJointTrajectory
+from rehab_drake.diagrams.showcase_hman import AddHman, CircleTrajectory
+from rehab_drake.limbs.arm import AddHmanUser, ElasticBandParams, HumanPathForceParams
+from rehab_drake.models.kinematics.ets_marse import EtsMarseKinematics
+
+DURATION = 10.0
+
+
+def _run(diagram, log, duration):
+    sim = Simulator(diagram)
+    sim.Initialize()
+    start = time.perf_counter()
+    sim.AdvanceTo(duration)
+    wall = time.perf_counter() - start
+    return duration / wall, log.FindLog(sim.get_context())
+
+
+def BenchEtsMarse(time_step):
+    builder = DiagramBuilder()
+    plant, _, model = AddEtsMarseWithBand(
+        builder, time_step, ElasticBandParams(), arm_visuals=False
+    )
+    kin = EtsMarseKinematics(plant, model)
+    # 10 s: 0.5 s hold, 1.5 s approach, 4 x 1.875 s sides, 0.5 s hold
+    traj = MakeSquareJointTrajectory(kin, segment_time=1.875)
+    source = builder.AddSystem(TrajectorySource(traj, 1))
+    builder.Connect(source.get_output_port(), plant.get_desired_state_input_port(model))
+    log = builder.AddSystem(VectorLogSink(14, publish_period=0.01))
+    builder.Connect(plant.get_state_output_port(model), log.get_input_port())
+    plant.SetDefaultPositions(model, traj.value(0).ravel())
+    rtf, data = _run(builder.Build(), log, traj.end_time())
+    q = data.data()[:7]
+    q_des = np.hstack([traj.value(t) for t in data.sample_times()])
+    joint_err = np.abs(q - q_des).max()
+    handle_err = max(
+        np.linalg.norm(kin.handle_position(q[:, k]) - kin.handle_position(q_des[:, k]))
+        for k in range(0, q.shape[1], 5)
+    )
+    sv = np.array(
+        [
+            np.linalg.svd(kin.jacobian(q_des[:, k]), compute_uv=False)
+            for k in range(0, q.shape[1], 10)
+        ]
+    )
+    return rtf, joint_err, handle_err, (sv[:, 0] / sv[:, -1]).max(), sv[:, -1].min()
+
+
+def BenchHman(time_step):
+    builder = DiagramBuilder()
+    plant, _, model = AddHman(builder, time_step)
+    traj = CircleTrajectory(duration=DURATION)
+    source = builder.AddSystem(TrajectorySource(traj, 1))
+    builder.Connect(source.get_output_port(), plant.get_desired_state_input_port(model))
+    _, dist = AddHmanUser(builder, plant, model, HumanPathForceParams())
+    builder.Connect(source.get_output_port(), dist.GetInputPort("desired_state"))
+    log = builder.AddSystem(VectorLogSink(4, publish_period=0.01))
+    builder.Connect(plant.get_state_output_port(model), log.get_input_port())
+    rtf, data = _run(builder.Build(), log, DURATION)
+    q = data.data()[:2]
+    q_des = np.hstack([traj.value(t) for t in data.sample_times()])
+    return rtf, np.linalg.norm(q - q_des, axis=0).max()
+
+
+def main():
+    print(f"{'robot':10s} {'step':>6s} {'sim s / wall s':>15s}  tracking (max)            loop gap")
+    for h in (1e-3, 2e-3, 5e-3):
+        rtf, je, he, cond, smin = BenchEtsMarse(h)
+        print(
+            f"{'ets_marse':10s} {h * 1e3:4.0f}ms {rtf:15.1f}  "
+            f"joint {je:.2e} rad, handle {he * 1e3:.2f} mm   0 (serial)"
+        )
+    print(
+        f"  ETS-MARSE Jacobian along the square: max cond {cond:.1f}, min singular value {smin:.3f}"
+    )
+    for h in (1e-3, 2e-3, 5e-3):
+        rtf, e = BenchHman(h)
+        print(
+            f"{'hman':10s} {h * 1e3:4.0f}ms {rtf:15.1f}  "
+            f"handle {e * 1e3:.2f} mm                  0 (serial)"
+        )
+
+
+if __name__ == "__main__":
+    main()
