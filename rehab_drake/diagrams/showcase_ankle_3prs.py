@@ -84,7 +84,7 @@ def MakeAnkle3PrsTrackingDiagram(time_step: float = DEFAULT_TIME_STEP, duration:
 
         MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat,
                                        MeshcatVisualizerParams(publish_period=1 / 30))
-        meshcat.SetCameraPose(np.array([1.0, -0.85, 0.75]), np.array([0.0, 0.0, 0.42]))
+        meshcat.SetCameraPose(np.array([0.68, -0.58, 0.62]), np.array([0.0, 0.0, 0.40]))
     diagram = builder.Build()
     return Ankle3PrsParts(diagram, plant, robot, foot, torque, traj, kin)
 

@@ -14,7 +14,7 @@ Model (choices where paper 001 says nothing, all tested in tests/test_foot.py):
   the inversion axis is mirrored, so positive ``ankle_inversion`` is still inversion.
 - Passive ankle moments (Table 1): for each joint, tau(theta) = -a f(theta / theta_pos)
   + b f(-theta / theta_neg) with f(u) = (exp(k u) - 1) / (exp(k) - 1) (continued linearly,
-  C1, beyond u = 2 so the torque stays bounded), tau(0) = 0, and a, b chosen so that the
+  C1, beyond u = 1.25 so the stiffness stays bounded), tau(0) = 0, and a, b chosen so that the
   moment at the range limits equals the maximum passive moments of Table 1: -M_DF at the
   dorsiflexion limit, +M_PF at the plantarflexion limit, -M_INV, +M_EV. The default ranges
   are the middle of Table 1's ranges (DF 25.05 deg, PF 41.675 deg, INV 18.25 deg,
@@ -62,7 +62,7 @@ TABLE1_MAX_MOMENT = {
     "inversion": 33.1,
     "eversion": 40.1,
 }
-_LINEAR_BEYOND = 2.0  # f is continued linearly beyond twice the range
+_LINEAR_BEYOND = 1.25  # f is continued linearly beyond 1.25 times the range
 
 
 def _mid(name):
@@ -112,9 +112,9 @@ class FootParams:
     foot_com_down: float = 0.03
     knee_weight_share: float = 0.5
     knee_vertical_stiffness: float = 500.0
-    knee_horizontal_stiffness: float = 300.0
+    knee_horizontal_stiffness: float = 3000.0
     knee_torsion_stiffness: float = 5.0
-    knee_force_damping: float = 40.0
+    knee_force_damping: float = 100.0
     knee_torque_damping: float = 0.5
 
     def __post_init__(self):
