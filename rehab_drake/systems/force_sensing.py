@@ -29,9 +29,9 @@ def _check_tare(tare_samples, tare_start):
 class _Tare:
     """Start-up calibration shared by the sensing systems: the mean of the first samples.
 
-    Declares one discrete group [sum (6), count] on ``system``. ``accumulate`` adds a finite
-    sample taken at or after ``tare_start`` while fewer than ``tare_samples`` are in; the
-    bias is the running mean (zero before the first sample).
+    Declares one discrete group [bias (6), count] on ``system``. ``accumulate`` folds a
+    finite sample taken at or after ``tare_start`` into the running mean while fewer than
+    ``tare_samples`` are in; the bias is zero before the first sample.
     """
 
     def __init__(self, system, tare_samples: int, tare_start: float):
@@ -40,24 +40,19 @@ class _Tare:
         self.group = int(system.DeclareDiscreteState(7))
 
     def accumulate(self, context, discrete_state, sample):
-        """Adds ``sample`` when due; returns the bias including it."""
-        acc = context.get_discrete_state(self.group).get_value()
+        """Folds ``sample`` in when due; returns the bias including it."""
+        acc = context.get_discrete_state(self.group).CopyToVector()
         if acc[6] >= self.samples or context.get_time() < self.start - 1e-12:
-            return self._mean(acc)
+            return acc[:6]
         if not all(math.isfinite(float(v)) for v in sample):
-            return self._mean(acc)  # a broken sample never enters the bias
-        new = acc.copy()
-        new[:6] += sample
-        new[6] += 1.0
-        discrete_state.set_value(self.group, new)
-        return self._mean(new)
-
-    @staticmethod
-    def _mean(acc):
-        return acc[:6] / acc[6] if acc[6] > 0 else np.zeros(6)
+            return acc[:6]  # a broken sample never enters the bias
+        acc[6] += 1.0
+        acc[:6] += (sample - acc[:6]) / acc[6]
+        discrete_state.set_value(self.group, acc)
+        return acc[:6]
 
     def bias(self, context):
-        return self._mean(context.get_discrete_state(self.group).get_value())
+        return context.get_discrete_state(self.group).CopyToVector()[:6]
 
     def done(self, context) -> bool:
         return context.get_discrete_state(self.group).get_value()[6] >= self.samples
