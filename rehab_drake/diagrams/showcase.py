@@ -30,7 +30,7 @@ def RecordShowcase(name: str, path, duration: float | None = None, meshcat=None)
     if not duration > 0:
         raise ValueError(f"duration must be > 0 s, got {duration}")
     simulator = Simulator(diagram)
-    meshcat.StartRecording(set_transforms_while_recording=False)
+    meshcat.StartRecording(set_visualizations_while_recording=False)
     simulator.AdvanceTo(duration)
     meshcat.StopRecording()
     return SaveRecording(meshcat, path)
