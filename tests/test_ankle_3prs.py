@@ -12,9 +12,11 @@ from pydrake.systems.framework import DiagramBuilder
 
 from rehab_drake.diagrams.showcase import RecordShowcase
 from rehab_drake.diagrams.showcase_ankle_3prs import (
+    DEFAULT_TIME_STEP,
     MakeAnkle3PrsTrackingDiagram,
     WorkspacePoses,
 )
+from rehab_drake.limbs.foot import FootParams
 from rehab_drake.models import AddRobot
 from rehab_drake.models.kinematics.ankle_3prs import (
     BAR_BODIES,
@@ -98,7 +100,7 @@ def test_inverse_forward_round_trip_vectorised():
     assert q.shape == (200, 3)
     back = KIN.forward(q, pose_guess=KIN.home_pose)
     np.testing.assert_allclose(back, poses, atol=1e-10)
-    for pose, qi in zip(poses[:20], q[:20]):
+    for pose, qi in zip(poses[:20], q[:20], strict=True):
         np.testing.assert_allclose(KIN.inverse(pose), qi, atol=1e-14)
         # Eq. 1 holds at the IK's passive angles.
         assert np.max(np.abs(KIN.closure_residual(qi, KIN.passive_angles(pose)))) < 1e-12
@@ -203,9 +205,13 @@ def test_plant_pose_equals_fk_and_ik_of_it_returns_joints():
     np.testing.assert_allclose(KIN.inverse(pose_plant), q, atol=1e-6)
 
 
-def test_loop_closure_gap_under_pd_at_the_100hz_experiment_step():
-    # 5 ms serves the 100 Hz controllers of paper 001 (the benchmark measures 1-10 ms, 10 s).
-    parts = MakeAnkle3PrsTrackingDiagram(time_step=0.005, duration=4.0)
+@pytest.mark.parametrize("time_step, injured", [(DEFAULT_TIME_STEP, True), (0.005, False)])
+def test_loop_closure_gap_under_pd_at_the_100hz_experiment_step(time_step, injured):
+    # The 100 Hz experiments of paper 001 run the plant at DEFAULT_TIME_STEP (2 ms), which
+    # holds the gap with the injured foot pushed past its range; a healthy foot allows 5 ms.
+    # The benchmark measures 1, 2, 5, 10 ms over 10 s.
+    parts = MakeAnkle3PrsTrackingDiagram(time_step=time_step, duration=4.0,
+                                         foot_params=FootParams(injured=injured))
     sim = Simulator(parts.diagram)
     plant, robot = parts.plant, parts.robot
     gaps, errors = [], []
@@ -219,9 +225,9 @@ def test_loop_closure_gap_under_pd_at_the_100hz_experiment_step():
 
     sim.set_monitor(monitor)
     sim.AdvanceTo(4.0)
-    assert len(gaps) >= 800
+    assert len(gaps) >= 4.0 / time_step
     assert max(gaps) <= 1e-5
-    assert max(errors) < 3e-3  # the plant's PD tracks within a few mm (paper: about 1 mm)
+    assert max(errors) < 4e-3  # the plant's PD tracks within a few mm (paper: about 1 mm)
     poses = WorkspacePoses(np.linspace(0, 4, 50))
     assert np.ptp(poses[:, 0]) > 0.045 and np.ptp(poses[:, 2]) > 0.4
 

@@ -37,12 +37,11 @@ import dataclasses as dc
 import math
 
 import numpy as np
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.math import RigidTransform
 from pydrake.multibody.tree import (
     FixedOffsetFrame,
     LinearBushingRollPitchYaw,
     RevoluteJoint,
-    RigidBody,
     SpatialInertia,
     UnitInertia,
     WeldJoint,

@@ -278,7 +278,8 @@ class Ankle3PrsKinematics:
         a prismatic joint would leave its stroke.
         """
         P, single = self._as_poses(pose)
-        q, _ = self._legs_from_points(self.spherical_points(P), where=f"pose {P[0] if single else 'sample'}")
+        where = f"pose {P[0]}" if single else "pose"
+        q, _ = self._legs_from_points(self.spherical_points(P), where=where)
         return q[0] if single else q
 
     def passive_angles(self, pose):
