@@ -1,0 +1,203 @@
+"""The patient's leg of paper 000 on the 3UPS+RPU robot: statics, tone, impairment, params."""
+
+import dataclasses as dc
+
+import numpy as np
+import pytest
+from rehab_drake.config import LoadConfig
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import TrajectorySource
+
+from rehab_drake.diagrams.showcase_lower_limb_pr4 import (
+    AddLowerLimbPr4Station,
+    KneePathJointTrajectory,
+)
+from rehab_drake.limbs.leg import (
+    LegGeneralizedForces,
+    LegParams,
+    LegPosture,
+    PassiveTorques,
+    StrapPosition,
+)
+from rehab_drake.models.kinematics.lower_limb_pr4 import (
+    LoopClosureGaps,
+    LowerLimbPr4Kinematics,
+    knee_extension_path,
+)
+from rehab_drake.models.lower_limb_pr4.make_lower_limb_pr4_sdf import BOOT_MASS
+from rehab_drake.systems.force_sensing import ForceTorqueSensorParams
+
+G = 9.81
+
+
+def test_params_validate_and_load_from_yaml():
+    with pytest.raises(ValueError, match="thigh_mass"):
+        LegParams(thigh_mass=-1)
+    with pytest.raises(ValueError, match=r"tone_stiffness\[knee\]"):
+        LegParams(tone_stiffness=[1.0, -2.0, 1.0])
+    with pytest.raises(ValueError, match="hip_position"):
+        LegParams(hip_position=[0.0, 1.0])
+    p = LoadConfig(LegParams, data="impaired: true\nknee_rom_limit_deg: 70.0\n")
+    assert p.impaired and p.knee_rom_limit_deg == 70.0 and p.thigh_length == 0.3867
+    assert LegParams().l_eq == (0.2023, 0.10, 0.3842)
+
+
+def test_posture_puts_ankle_on_the_strap_with_the_foot_flat():
+    p = LegParams()
+    np.testing.assert_allclose(np.rad2deg(p.start_posture()), [0.0, 90.0, 0.0], atol=1e-9)
+    for pose in knee_extension_path()[::100]:
+        a, b, c = LegPosture(p, pose)
+        hip = p.p_WHip()
+        knee = hip + p.thigh_length * np.array([np.cos(a), 0, -np.sin(a)])
+        ankle = knee + p.shank_length * np.array([np.cos(a + b), 0, -np.sin(a + b)])
+        np.testing.assert_allclose(ankle, StrapPosition(pose), atol=1e-12)
+        assert a + b + c == pytest.approx(np.pi / 2)
+        assert 0.5 < b < np.pi / 2 + 1e-9  # a knee flexion between ~30 and 90 deg
+    with pytest.raises(ValueError, match="cannot reach"):
+        LegPosture(p, np.array([0.6, 0.9, 0, 0]))
+
+
+def test_trials_vary_reproducibly_and_impairment_from_the_same_params():
+    p = LegParams(patient_seed=7)
+    t0, t1 = p.trial_tone(0), p.trial_tone(1)
+    assert t0 == p.trial_tone(0) and t0 != t1
+    assert not np.allclose(t0.stiffness, t1.stiffness)
+    assert LegParams(patient_seed=8).trial_tone(0) != t0
+    imp = dc.replace(p, impaired=True)
+    ti = imp.trial_tone(0)
+    assert ti.stiffness == t0.stiffness and ti.knee_limit == pytest.approx(np.deg2rad(62.0))
+    assert t0.knee_limit == -np.inf and t0.impairment_stiffness == 0.0
+    q = np.array([0.1, np.deg2rad(55.0), 0.5])
+    extra = PassiveTorques(ti, q, np.zeros(3)) - PassiveTorques(t0, q, np.zeros(3))
+    assert extra[1] == pytest.approx(imp.impairment_stiffness * np.deg2rad(7.0))
+    assert extra[0] == extra[2] == 0.0
+
+
+def _station(leg_params, time_step=0.005, tare=False, pose=LowerLimbPr4Kinematics.HOME):
+    builder = DiagramBuilder()
+    st = AddLowerLimbPr4Station(
+        builder, time_step=time_step, leg_params=leg_params, pose=pose,
+        sensor_params=ForceTorqueSensorParams(time_step=0.01, tare=tare, tare_samples=5,
+                                              tare_start=0.05))
+    return builder, st
+
+
+def test_still_robot_sensor_reads_the_legs_weight_share():
+    """Leg without tone, robot holding a pose: the sensor reads the boot's weight plus the
+    share of the leg's weight a hand statics computation gives (pin joints, 1 %)."""
+    p = LegParams(tone_stiffness=[0, 0, 0])
+    pose = np.array([-0.1, 0.86, 0.0, 0.0])
+    builder, st = _station(p, pose=pose)
+    q = st.kinematics.inverse(pose)
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    src = builder.AddSystem(ConstantVectorSource(np.r_[q, np.zeros(4)]))
+    builder.Connect(src.get_output_port(), st.plant.get_desired_state_input_port(st.robot))
+    diagram = builder.Build()
+    sim = Simulator(diagram)
+    sim.AdvanceTo(1.0)
+    ctx = st.plant.GetMyContextFromRoot(sim.get_context())
+    w = st.sensor.get_output_port(0).Eval(st.sensor.GetMyContextFromRoot(sim.get_context()))
+
+    # Hand computation: a, b, c from the plant; unknown strap wrench (Fx, Fz, My) on the foot
+    # at the ankle; zero moment about the hip, knee and ankle of everything distal to them.
+    a, b, c = [j.get_angle(ctx) for j in st.leg.joints]
+    hip = p.p_WHip()
+    ex = lambda ang: np.array([np.cos(ang), -np.sin(ang)])  # noqa: E731  (x, z) unit vector
+    H = hip[[0, 2]]
+    K = H + p.thigh_length * ex(a)
+    A = K + p.shank_length * ex(a + b)
+    f_ang = a + b + c - np.pi / 2
+    cT = H + 0.4095 * p.thigh_length * ex(a)
+    cS = K + 0.4459 * p.shank_length * ex(a + b)
+    fx, fz = -p.heel_behind_ankle + 0.4415 * p.foot_length, -0.5 * p.ankle_height
+    cF = A + fx * ex(f_ang) + fz * np.array([np.sin(f_ang), np.cos(f_ang)])
+    W = {"T": (cT, p.thigh_mass), "S": (cS, p.shank_mass), "F": (cF, p.foot_mass)}
+
+    def moment(about, bodies):  # gravity moment about +y of the listed segments
+        # moment_y = z*Fx - x*Fz with r relative; F = (0, -m g)
+        return sum((W[k][0][0] - about[0]) * W[k][1] * G for k in bodies)
+
+    # Strap wrench on the foot (fx_s, fz_s at A, my_s): moment_y of force at r is
+    # (r_z fx - r_x fz). Equilibrium: moment about each joint = 0.
+    def row(about):
+        r = A - about
+        return [r[1], -r[0], 1.0]
+
+    M = np.array([row(A), row(K), row(H)])
+    rhs = -np.array([moment(A, "F"), moment(K, "SF"), moment(H, "TSF")])
+    fx_s, fz_s, my_s = np.linalg.solve(M, rhs)
+    # The sensor reads what boot + leg exert on the robot at the weld (0.09 m below the
+    # ankle), in the platform's axes (theta = psi = 0): minus the strap wrench on the foot,
+    # plus the boot's weight.
+    expected_fz = -fz_s - BOOT_MASS * G  # the foot pushes on the boot with -(fx_s, fz_s)
+    expected_fx = -fx_s
+    assert w[5] == pytest.approx(expected_fz, rel=0.01)
+    assert w[3] == pytest.approx(expected_fx, rel=0.01, abs=0.01 * abs(expected_fz))
+    total_leg = p.mass * G
+    assert 0.2 * total_leg < fz_s < 0.8 * total_leg
+    assert LoopClosureGaps(st.plant, ctx, st.robot).max() < 1e-5
+    # The static posture solver agrees with the simulation (leg at rest, no residual torque).
+    assert np.abs(LegGeneralizedForces(st.plant, ctx, st.leg, p.trial_tone())).max() < 0.05
+
+
+def _force_along_path(params, time_step=0.005, duration=12.0):
+    builder, st = _station(params, time_step=time_step, tare=True)
+    traj = KneePathJointTrajectory(st.kinematics, duration_s=duration, hold_s=0.5)
+    src = builder.AddSystem(TrajectorySource(traj, output_derivative_order=1))
+    builder.Connect(src.get_output_port(), st.plant.get_desired_state_input_port(st.robot))
+    diagram = builder.Build()
+    sim = Simulator(diagram)
+    sctx = st.sensor.GetMyContextFromRoot(sim.get_context())
+    pctx = st.plant.GetMyContextFromRoot(sim.get_context())
+    rows = []
+    for t in np.arange(0.5, duration, 0.25):
+        sim.AdvanceTo(t)
+        w = st.sensor.get_output_port(0).Eval(sctx)
+        rows.append([t, np.linalg.norm([w[3], w[5], w[1] / 0.5, w[2] / 0.5]),
+                     st.leg.knee.get_angle(pctx), LoopClosureGaps(st.plant, pctx, st.robot).max()])
+    return np.array(rows)
+
+
+def test_impaired_leg_force_rises_steeply_past_its_range_and_healthy_does_not():
+    p = LegParams()
+    healthy = _force_along_path(p)
+    impaired = _force_along_path(dc.replace(p, impaired=True))
+    assert np.all(np.isfinite(healthy)) and np.all(np.isfinite(impaired))
+    # Healthy: the tared force norm grows smoothly to ~10-25 N (the lab's demos: ~18 N).
+    assert 8 < healthy[-1, 1] < 25 and healthy[:4, 1].max() < 1.5
+    assert np.abs(np.diff(healthy[:, 1])).max() < 3.0  # N per 0.25 s
+    # Impaired: identical until the knee reaches its limit, then far above the healthy.
+    lim = np.deg2rad(p.knee_rom_limit_deg)
+    before = impaired[:, 2] > lim + np.deg2rad(1)
+    np.testing.assert_allclose(impaired[before, 1], healthy[before, 1], atol=0.1)
+    after = impaired[:, 2] < lim - np.deg2rad(3)
+    assert after.any()
+    assert np.all(impaired[after, 1] > healthy[after, 1] + 20)
+    slope_imp = np.diff(impaired[:, 1]).max()
+    slope_h = np.diff(healthy[:, 1]).max()
+    assert slope_imp > 5 * slope_h
+    assert max(healthy[:, 3].max(), impaired[:, 3].max()) < 1e-5
+
+
+def test_set_tone_changes_the_trial_in_the_context():
+    p = LegParams()
+    builder, st = _station(p)
+    diagram = builder.Build()
+    ctx = diagram.CreateDefaultContext()
+    tone = p.trial_tone(3)
+    st.passive_torques.SetTone(ctx, tone)
+    np.testing.assert_allclose(
+        st.passive_torques.GetTone(st.passive_torques.GetMyContextFromRoot(ctx)), tone.vector())
+    pctx = st.plant.GetMyContextFromRoot(ctx)
+    assert st.leg.knee.GetDampingVector(pctx)[0] == pytest.approx(tone.damping[1])
+    tau = st.passive_torques.get_output_port(0).Eval(st.passive_torques.GetMyContextFromRoot(ctx))
+    assert tau.shape == (st.plant.num_velocities(),)
+    vi = [j.velocity_start() for j in st.leg.joints]
+    mask = np.ones(tau.size, bool)
+    mask[vi] = False
+    assert np.all(tau[mask] == 0)
+    q = [j.get_angle(pctx) for j in st.leg.joints]
+    np.testing.assert_allclose(tau[vi], PassiveTorques(tone, q, np.zeros(3)) +
+                               np.asarray(tone.damping) * 0.0)
