@@ -11,9 +11,12 @@ class's own ValueError, an unknown key raises yaml_load_typed's error.
 
 import dataclasses as dc
 import functools
+import types
 import typing
 
 from pydrake.common.yaml import yaml_load_typed
+
+_UNIONS = (typing.Union, types.UnionType)
 
 
 @functools.lru_cache(maxsize=None)
@@ -39,7 +42,7 @@ def _mirror_type(t):
         return typing.List[_mirror_type(args[0])]
     if origin in (dict, typing.Dict):
         return typing.Dict[args[0], _mirror_type(args[1])]
-    if origin is typing.Union:
+    if origin in _UNIONS:
         return typing.Union[tuple(_mirror_type(a) for a in args)]
     return t
 
@@ -52,7 +55,7 @@ def _to_mirror(value, t):
         )
     origin = typing.get_origin(t)
     args = typing.get_args(t)
-    if origin is typing.Union and value is not None:
+    if origin in _UNIONS and value is not None:
         for a in args:
             if dc.is_dataclass(a) and isinstance(value, a):
                 return _to_mirror(value, a)
@@ -75,7 +78,7 @@ def _from_mirror(value, t):
         )
     origin = typing.get_origin(t)
     args = typing.get_args(t)
-    if origin is typing.Union and value is not None:
+    if origin in _UNIONS and value is not None:
         for a in args:
             if dc.is_dataclass(a) and type(value).__name__ == f"_{a.__name__}Yaml":
                 return _from_mirror(value, a)

@@ -1,0 +1,107 @@
+"""Figures of paper 000 (self-paced passive rehabilitation), drawn from a run's signals."""
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Polygon  # noqa: E402
+
+BAND = "#8fd19e"
+FORWARD, BACKWARD = "#e8f1fb", "#fde8e8"
+
+
+def _save(fig, path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def _phase_to_time(x, tau, alpha_x):
+    return -tau * np.log(x) / alpha_x
+
+
+def _shade_directions(ax, t, nu):
+    """Shades forward (nu >= 0) and backward (nu < 0) stretches; black lines at changes."""
+    back = np.asarray(nu) < 0
+    edges = np.flatnonzero(np.diff(back.astype(int))) + 1
+    bounds = np.r_[0, edges, len(t) - 1]
+    for a, b in zip(bounds[:-1], bounds[1:], strict=True):
+        ax.axvspan(t[a], t[b], color=BACKWARD if back[a] else FORWARD, lw=0, zorder=0)
+    for e in edges:
+        ax.axvline(t[e], color="k", lw=0.8, zorder=1)
+
+
+def plot_force_demonstrations(demo_time, demo_phase, demo_force, gmr, z_lim, path, alpha_x=2.0):
+    """Fig. 6: a) the force demonstrations over time with the GMR mean, the z_lim sigma band
+    and the Gaussians as ellipses (mapped from phase to time); b) the phase over time."""
+    demo_time, demo_phase = np.asarray(demo_time), np.asarray(demo_phase)
+    tau = demo_time[-1]
+    fig, (ax, bx) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True, height_ratios=[2.2, 1])
+    mu, sigma = gmr.predict(demo_phase)
+    ax.fill_between(
+        demo_time, mu - z_lim * sigma, mu + z_lim * sigma, color=BAND, alpha=0.45,
+        label=rf"$\mu_F \pm z_{{lim}}\sigma_F$ ($z_{{lim}}$ = {z_lim:g})",
+    )
+    for i, f in enumerate(np.atleast_2d(demo_force)):
+        ax.plot(demo_time, f, lw=0.8, alpha=0.8, label="demonstrations" if i == 0 else None)
+    ax.plot(demo_time, mu, "k", lw=1.6, label=r"GMR mean $\mu_F$")
+    gm = gmr.mixture
+    angles = np.linspace(0, 2 * np.pi, 80)
+    for m, c in zip(gm.means_, gm.covariances_, strict=True):
+        vals, vecs = np.linalg.eigh(c)
+        pts = m + (vecs @ (np.sqrt(vals)[:, None] * np.vstack([np.cos(angles), np.sin(angles)]))).T
+        pts = pts[pts[:, 0] > 0]
+        xy = np.column_stack([_phase_to_time(pts[:, 0], tau, alpha_x), pts[:, 1]])
+        ax.add_patch(Polygon(xy, closed=True, fill=False, ec="#7a3db8", lw=1.2))
+    ax.plot([], [], color="#7a3db8", label="Gaussians (1 sigma)")
+    ax.set_ylabel("F (N)")
+    ax.set_title("a) Force demonstrations (stage 1) and GMR (stage 2)")
+    ax.legend(loc="upper left", fontsize=8)
+    bx.plot(demo_time, demo_phase, "k")
+    bx.set_ylabel("phase x")
+    bx.set_xlabel("t (s)")
+    bx.set_title("b) Phase")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_self_paced_run(time, force, mu, sigma, z, z_lim, phase, nu, path, one_sided=False):
+    """Fig. 7 (a: force against the GMR band, b: z-score with thresholds, c: phase) and
+    Fig. 8c (the relative velocity nu), forward and backward stretches shaded."""
+    t = np.asarray(time)
+    fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
+    ax, bx, cx, dx = axes
+    for a in axes:
+        _shade_directions(a, t, nu)
+    valid = sigma > 0
+    ax.fill_between(
+        t, np.where(valid, mu - z_lim * sigma, np.nan), np.where(valid, mu + z_lim * sigma, np.nan),
+        color=BAND, alpha=0.5, label=r"$\mu_F \pm z_{lim}\sigma_F$",
+    )
+    ax.plot(t, np.where(valid, mu, np.nan), "k", lw=1, label=r"$\mu_F$")
+    ax.plot(t, force, "C0", lw=1.2, label="F (impaired limb)")
+    ax.set_ylabel("F (N)")
+    ax.set_title("a) Representative force and the GMR band")
+    ax.legend(loc="upper left", fontsize=8)
+    bx.plot(t, z, "C3", lw=1.2, label=r"$z_F$")
+    bx.axhline(z_lim, color="k", ls="--", lw=1, label=r"$\pm z_{lim}$" if not one_sided else r"$z_{lim}$")
+    if not one_sided:
+        bx.axhline(-z_lim, color="k", ls="--", lw=1)
+    bx.set_ylabel("z-score")
+    bx.set_title("b) z-score")
+    bx.legend(loc="upper left", fontsize=8)
+    cx.plot(t, phase, "k")
+    cx.set_ylabel("phase x")
+    cx.set_title("c) Phase (falls forward, rises backward)")
+    dx.plot(t, nu, "C2")
+    dx.set_ylim(-1.1, 1.1)
+    dx.set_ylabel(r"$\nu$")
+    dx.set_xlabel("t (s)")
+    dx.set_title(r"Relative velocity $\nu$ (blue: forward, red: backward)")
+    fig.tight_layout()
+    return _save(fig, path)
