@@ -6,6 +6,7 @@ import typing
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
+from scipy.linalg import expm
 
 from rehab_drake.learning.rdmp import RdmpModel
 
@@ -45,18 +46,7 @@ class RdmpParams:
 
 def _error_transition(K: float, D: float, h: float) -> np.ndarray:
     """expm([[0, 1], [-K, -D]] h): the exact step of e'' = -D e' - K e."""
-    a = np.array([[0.0, 1.0], [-K, -D]]) * h
-    # scaling and squaring of a Taylor series; the 2x2 matrix is tiny
-    k = max(0, int(math.ceil(math.log2(max(np.abs(a).sum(axis=1).max(), 1e-300)))) + 1)
-    a = a / 2**k
-    out = np.eye(2)
-    term = np.eye(2)
-    for i in range(1, 20):
-        term = term @ a / i
-        out = out + term
-    for _ in range(k):
-        out = out @ out
-    return out
+    return expm(np.array([[0.0, 1.0], [-K, -D]]) * h)
 
 
 class ReversibleDmp(LeafSystem):
@@ -107,10 +97,6 @@ class ReversibleDmp(LeafSystem):
         ICRA 2021.
     """
 
-    # indices of the internal state group
-    _XDOT, _NU_PREV, _FAULTS, _SATURATIONS = 0, 1, 2, 3
-    _N_INTERNAL_SCALARS = 4
-
     def __init__(self, model: RdmpModel, params: RdmpParams = RdmpParams()):
         super().__init__()
         if not isinstance(model, RdmpModel):
@@ -125,43 +111,39 @@ class ReversibleDmp(LeafSystem):
         n = model.n_dof
         self._n = n
         self._h = params.time_step
-        self._f0 = model.evaluate(model.x0)[0]
+        self._nu_max = params.nu_max
+        self._xf, self._x0 = model.xf, model.x0
+        # Kernel weights with k_s and eq. 2's constant folded in, [1, k_s w + y_0 - k_s f_p(x_0)]:
+        # one window sum then gives y_x and its derivatives (a constant leaves f_p' unchanged).
+        f0 = model.evaluate(model.x0)[0]
+        self._wext = np.hstack(
+            [np.ones((model.n_basis, 1)), model.weights * model.k_s + (model.y0 - model.k_s * f0)]
+        )
         tau = model.duration if params.tau is None else params.tau
         self._param_index = self.DeclareNumericParameter(
             BasicVector(np.array([params.K, params.D, tau]))
         )
         self._nu = self.DeclareVectorInputPort("relative_velocity", 1)
-        x0, xdot0, y0, yd0, ydd0 = self._on_path(model.x0, 1.0, 0.0, params.alpha_x / tau)
-        self._phase = self.DeclareDiscreteState(np.array([x0]))
-        self._position = self.DeclareDiscreteState(y0)
-        self._velocity = self.DeclareDiscreteState(yd0)
-        self._acceleration = self.DeclareDiscreteState(ydd0)
-        internal = np.zeros(self._N_INTERNAL_SCALARS + 2 * n)
-        internal[self._XDOT] = xdot0
-        internal[self._NU_PREV] = 1.0
-        self._internal = self.DeclareDiscreteState(internal)
+        x0, xdot0, path = self._on_path(model.x0, 1.0, 0.0, params.alpha_x / tau)
+        groups = [
+            self.DeclareDiscreteState(np.array([x0])),
+            self.DeclareDiscreteState(path[0]),
+            self.DeclareDiscreteState(path[1]),
+            self.DeclareDiscreteState(path[2]),
+            # [x', nu_{k-1}, fault count, saturation count, off-path flag]
+            self.DeclareDiscreteState(np.array([xdot0, 1.0, 0.0, 0.0, 0.0])),
+            # eq. 1's error [e (n), e' (n)], written only while off the path
+            self.DeclareDiscreteState(2 * n),
+        ]
+        for name, group in zip(("phase", "position", "velocity", "acceleration"), groups, strict=False):
+            self.DeclareStateOutputPort(name, group)
+        (
+            self._phase, self._position, self._velocity, self._acceleration,
+            self._scalars, self._error,
+        ) = (int(g) for g in groups)
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=params.time_step, offset_sec=0.0, update=self._update
         )
-        self.DeclareStateOutputPort("phase", self._phase)
-        self.DeclareStateOutputPort("position", self._position)
-        self.DeclareStateOutputPort("velocity", self._velocity)
-        self.DeclareStateOutputPort("acceleration", self._acceleration)
-        # plain ints for the per-step accessors
-        self._phase, self._position, self._velocity, self._acceleration, self._internal = (
-            int(i)
-            for i in (
-                self._phase, self._position, self._velocity, self._acceleration, self._internal
-            )
-        )
-        self._phi_key = None
-        self._error_map(params.K, params.D)
-        self._nu_max = params.nu_max
-        self._xf, self._x0 = model.xf, model.x0
-        # [1, k_s w] and the constant of eq. 2, so y_x = k_s f_p + (y_0 - k_s f_p(x_0))
-        self._wext_scaled = np.hstack([np.ones((model.n_basis, 1)), model.weights * model.k_s])
-        self._path_offset = np.zeros((3, n))
-        self._path_offset[0] = model.y0 - model.k_s * self._f0
 
     # -- helpers ---------------------------------------------------------------------------
     @property
@@ -172,36 +154,20 @@ class ReversibleDmp(LeafSystem):
     def params(self) -> RdmpParams:
         return self._params
 
-    def _error_map(self, K, D):
-        """(3, 2) map from [e; e'] at step k to the error's share of [y; y'; y''] at k + 1.
-
-        Updates ``self._phi`` (the exact step of eq. 1's error dynamics) when K or D change.
-        """
-        if (K, D) != self._phi_key:
-            self._phi = _error_transition(K, D, self._h)
-            self._phi_key = (K, D)
-            self._error_rows = np.array([[1.0, 0.0], [0.0, 1.0], [-K, -D]]) @ self._phi
-        return self._error_rows
-
     def _on_path(self, x, nu, nudot, a_over_tau):
-        """Phase rate and the trajectory (y_x and derivatives) at phase x, nu (eqs. 2-10)."""
-        m = self._model
-        xdot = -nu * a_over_tau * x
-        xddot = -a_over_tau * (nu * xdot + nudot * x)
-        f, f1, f2 = m.evaluate(x)
-        y = m.k_s * (f - self._f0) + m.y0
-        yd = m.k_s * f1 * xdot
-        ydd = m.k_s * (f2 * xdot * xdot + f1 * xddot)
-        return x, xdot, y, yd, ydd
+        """x', and the rows [y_x, y_x', y_x''] (3, n) at phase x, relative velocity nu."""
+        xdot = -nu * a_over_tau * x  # eq. 9
+        xddot = -a_over_tau * (nu * xdot + nudot * x)  # eq. 10
+        return x, xdot, self._model._local(x, self._wext, xdot, xddot)  # eqs. 2, 7, 8
 
     # -- the step --------------------------------------------------------------------------
     def _update(self, context, discrete_state):
-        K, D, tau = context.get_numeric_parameter(self._param_index).get_value().tolist()
         h = self._h
-        m = self._model
-        x = context.get_discrete_state(self._phase).get_value()[0]
-        internal = context.get_discrete_state(self._internal).get_value()
-        nu_prev, faults, saturations = internal[1:4].tolist()
+        x = context.get_discrete_state(self._phase).GetAtIndex(0)
+        xdot, nu_prev, faults, saturations, off_path = (
+            context.get_discrete_state(self._scalars).get_value().tolist()
+        )
+        K, D, tau = context.get_numeric_parameter(self._param_index).get_value().tolist()
         nu = float(self._nu.Eval(context)[0])
         if not math.isfinite(nu):
             nu = 0.0
@@ -209,33 +175,33 @@ class ReversibleDmp(LeafSystem):
         elif abs(nu) > self._nu_max:
             nu = math.copysign(self._nu_max, nu)
             saturations += 1.0
-        a_over_tau = m.alpha_x / tau
+        a_over_tau = self._model.alpha_x / tau
         x_new = x * math.exp(-nu * a_over_tau * h)  # eq. 9, exact over the step
         clipped = False
         if x_new <= self._xf:
             x_new, clipped = self._xf, nu > 0
         elif x_new >= self._x0:
             x_new, clipped = self._x0, nu < 0
-        if clipped:
+        if clipped:  # at a bound of [x_f, x_0]: the phase rests
             xdot = xddot = 0.0
         else:
             xdot = -nu * a_over_tau * x_new  # eq. 9
             xddot = -a_over_tau * (nu * xdot + (nu - nu_prev) / h * x_new)  # eq. 10
-        # eqs. 2, 7, 8: rows y_x, y_x', y_x'' (k_s is folded into the weights)
-        out = m._local(x_new, self._wext_scaled, xdot, xddot)
-        out += self._path_offset
-        e = internal[4:]
-        has_error = e.any()
-        if has_error:  # off the path: eq. 1's error, stepped exactly
-            e = e.reshape(2, self._n)
-            out += self._error_map(K, D) @ e
-        discrete_state.set_value(self._phase, [x_new])
+        out = self._model._local(x_new, self._wext, xdot, xddot)  # rows y_x, y_x', y_x''
+        if off_path:  # eq. 1's error e = y - y_x: e'' = -D e' - K e, stepped exactly
+            e = context.get_discrete_state(self._error).get_value().reshape(2, self._n)
+            e = _error_transition(K, D, h) @ e
+            out += np.array([[1.0, 0.0], [0.0, 1.0], [-K, -D]]) @ e
+            small = np.abs(e).max() < 1e-15
+            discrete_state.set_value(self._error, 0.0 * e.ravel() if small else e.ravel())
+            off_path = 0.0 if small else 1.0
+        discrete_state.get_mutable_value(self._phase)[0] = x_new
         discrete_state.set_value(self._position, out[0])
         discrete_state.set_value(self._velocity, out[1])
         discrete_state.set_value(self._acceleration, out[2])
-        new_internal = discrete_state.get_mutable_value(self._internal)
-        new_internal[:4] = (xdot, nu, faults, saturations)
-        new_internal[4:] = (self._phi @ e).ravel() if has_error else 0.0
+        discrete_state.get_mutable_value(self._scalars)[:] = (
+            xdot, nu, faults, saturations, off_path
+        )
 
     # -- context access --------------------------------------------------------------------
     def SetState(self, context, phase: float, position=None, velocity=None, nu_prev=1.0):
@@ -246,34 +212,31 @@ class ReversibleDmp(LeafSystem):
         m = self._model
         if not (math.isfinite(phase) and m.xf <= phase <= m.x0):
             raise ValueError(f"phase must be in [x_f, x_0] = [{m.xf}, {m.x0}], got {phase}")
-        K, D, tau = context.get_numeric_parameter(self._param_index).get_value()
-        x, xdot, y, yd, ydd = self._on_path(phase, nu_prev, 0.0, m.alpha_x / tau)
         n = self._n
         for name, value in (("position", position), ("velocity", velocity)):
             if value is not None:
                 value = np.asarray(value, float)
                 if value.shape != (n,) or not np.all(np.isfinite(value)):
                     raise ValueError(f"{name} must be a finite array of size {n}, got {value}")
-        e = np.zeros(n) if position is None else np.asarray(position, float) - y
-        edot = np.zeros(n) if velocity is None else np.asarray(velocity, float) - yd
+        K, D, tau = context.get_numeric_parameter(self._param_index).get_value()
+        x, xdot, path = self._on_path(phase, nu_prev, 0.0, m.alpha_x / tau)
+        e = np.zeros(n) if position is None else np.asarray(position, float) - path[0]
+        edot = np.zeros(n) if velocity is None else np.asarray(velocity, float) - path[1]
         context.SetDiscreteState(self._phase, [x])
-        context.SetDiscreteState(self._position, y + e)
-        context.SetDiscreteState(self._velocity, yd + edot)
-        context.SetDiscreteState(self._acceleration, ydd - D * edot - K * e)
-        internal = np.zeros(self._N_INTERNAL_SCALARS + 2 * n)
-        internal[self._XDOT] = xdot
-        internal[self._NU_PREV] = nu_prev
-        internal[4 : 4 + n] = e
-        internal[4 + n :] = edot
-        context.SetDiscreteState(self._internal, internal)
+        context.SetDiscreteState(self._position, path[0] + e)
+        context.SetDiscreteState(self._velocity, path[1] + edot)
+        context.SetDiscreteState(self._acceleration, path[2] - D * edot - K * e)
+        off_path = float(np.any(e) or np.any(edot))
+        context.SetDiscreteState(self._scalars, [xdot, nu_prev, 0.0, 0.0, off_path])
+        context.SetDiscreteState(self._error, np.concatenate([e, edot]))
 
     def fault_count(self, context) -> int:
         """Number of steps whose nu was not finite (the phase was held)."""
-        return int(context.get_discrete_state(self._internal).get_value()[self._FAULTS])
+        return int(context.get_discrete_state(self._scalars).get_value()[2])
 
     def saturation_count(self, context) -> int:
         """Number of steps whose |nu| exceeded nu_max (saturated)."""
-        return int(context.get_discrete_state(self._internal).get_value()[self._SATURATIONS])
+        return int(context.get_discrete_state(self._scalars).get_value()[3])
 
     def set_gains(self, context, K=None, D=None, tau=None):
         """Changes K, D or tau in ``context`` (numeric parameters), validated as RdmpParams."""
