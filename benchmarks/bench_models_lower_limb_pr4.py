@@ -18,12 +18,12 @@ from rehab_drake.diagrams.showcase_lower_limb_pr4 import (
     AddLowerLimbPr4Station,
     KneePathJointTrajectory,
 )
+from rehab_drake.exercises import KneeExtensionPath, KneeExtensionPose
 from rehab_drake.limbs.leg import LegParams
 from rehab_drake.models.kinematics.lower_limb_pr4 import (
     ActuatedJointPositions,
     LoopClosureGaps,
     PlatformPose,
-    knee_extension_path,
 )
 from rehab_drake.systems.force_sensing import ForceTorqueSensorParams
 
@@ -54,7 +54,7 @@ def Run(time_step, leg_params=LegParams(), check_every=0.05):
         q = ActuatedJointPositions(st.plant, ctx, st.robot)
         pose = PlatformPose(st.plant, ctx, st.robot)
         fk = max(fk, np.abs(st.kinematics.forward(q, pose_guess=pose) - pose).max())
-        track = max(track, np.abs(pose[:2] - knee_extension_path(t)[:2]).max())
+        track = max(track, np.abs(pose[:2] - KneeExtensionPose(t)[:2]).max())
     force = np.nan
     if st.sensor is not None:
         w = st.sensor.get_output_port(0).Eval(st.sensor.GetMyContextFromRoot(sim.get_context()))
@@ -66,7 +66,7 @@ def main():
     from rehab_drake.models.kinematics.lower_limb_pr4 import LowerLimbPr4Kinematics
 
     kin = LowerLimbPr4Kinematics()
-    path = knee_extension_path()
+    path = KneeExtensionPath()[1]
     m = kin.singularity_measures(path)
     print("knee-extension path (2152 samples): det(J_x) in "
           f"[{m['det'].min():.4f}, {m['det'].max():.4f}] (lab threshold 0.015), "

@@ -77,16 +77,24 @@ def _progress(t, t0, t1, ramp):
 
 
 def KneeExtensionPath(params: KneeExtensionPathParams = KneeExtensionPathParams()):
-    """Samples the knee-extension path: returns (t (T,), pose (T, 4) = [X_m, Z_m, theta, psi])."""
+    """Samples the knee-extension path every ``params.dt``: returns (t (T,), pose (T, 4))
+    with pose = [X_m, Z_m, theta, psi]; 2152 samples with the defaults."""
+    n = int(round(params.duration / params.dt)) + 1
+    t = np.arange(n) * params.dt
+    return t, KneeExtensionPose(t, params)
+
+
+def KneeExtensionPose(times, params: KneeExtensionPathParams = KneeExtensionPathParams()):
+    """The knee-extension pose [X_m, Z_m, theta, psi] at ``times`` (shape times.shape + (4,));
+    it holds the start before t = 0 and the end after ``params.duration``."""
     p = params
-    n = int(round(p.duration / p.dt)) + 1
-    t = np.arange(n) * p.dt
+    t = np.asarray(times, float)
     s = _progress(t, p.hold, p.duration - p.hold, p.ramp)
     a = 0.5 * (p.end[0] - p.start[0])
     xc = 0.5 * (p.end[0] + p.start[0])
     b = p.start[1] - p.z_dip
     angle = np.pi * s
-    pose = np.zeros((n, 4))
-    pose[:, 0] = xc - a * np.cos(angle)
-    pose[:, 1] = p.start[1] - b * np.sin(angle)
-    return t, pose
+    pose = np.zeros(t.shape + (4,))
+    pose[..., 0] = xc - a * np.cos(angle)
+    pose[..., 1] = p.start[1] - b * np.sin(angle)
+    return pose

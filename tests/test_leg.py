@@ -4,15 +4,16 @@ import dataclasses as dc
 
 import numpy as np
 import pytest
-from rehab_drake.config import LoadConfig
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
 
+from rehab_drake.config import LoadConfig
 from rehab_drake.diagrams.showcase_lower_limb_pr4 import (
     AddLowerLimbPr4Station,
     KneePathJointTrajectory,
 )
+from rehab_drake.exercises import KneeExtensionPath
 from rehab_drake.limbs.leg import (
     LegGeneralizedForces,
     LegParams,
@@ -23,7 +24,6 @@ from rehab_drake.limbs.leg import (
 from rehab_drake.models.kinematics.lower_limb_pr4 import (
     LoopClosureGaps,
     LowerLimbPr4Kinematics,
-    knee_extension_path,
 )
 from rehab_drake.models.lower_limb_pr4.make_lower_limb_pr4_sdf import BOOT_MASS
 from rehab_drake.systems.force_sensing import ForceTorqueSensorParams
@@ -46,7 +46,7 @@ def test_params_validate_and_load_from_yaml():
 def test_posture_puts_ankle_on_the_strap_with_the_foot_flat():
     p = LegParams()
     np.testing.assert_allclose(np.rad2deg(p.start_posture()), [0.0, 90.0, 0.0], atol=1e-9)
-    for pose in knee_extension_path()[::100]:
+    for pose in KneeExtensionPath()[1][::100]:
         a, b, c = LegPosture(p, pose)
         hip = p.p_WHip()
         knee = hip + p.thigh_length * np.array([np.cos(a), 0, -np.sin(a)])

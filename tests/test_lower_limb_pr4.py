@@ -9,6 +9,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
 
 from rehab_drake.diagrams.showcase_lower_limb_pr4 import KneePathJointTrajectory
+from rehab_drake.exercises import KneeExtensionPath
 from rehab_drake.models import AddRobot
 from rehab_drake.models.kinematics.lower_limb_pr4 import (
     ACTUATED_JOINTS,
@@ -19,7 +20,6 @@ from rehab_drake.models.kinematics.lower_limb_pr4 import (
     PlatformPose,
     SetLowerLimbPr4DefaultPose,
     SetLowerLimbPr4Pose,
-    knee_extension_path,
 )
 from rehab_drake.models.lower_limb_pr4.make_lower_limb_pr4_sdf import SDF_PATH, MakeSdf
 
@@ -72,7 +72,7 @@ def test_loads_with_constraints_and_mobility_four():
 
 
 def test_inverse_matches_facts_joint_space_figures():
-    path = knee_extension_path()
+    path = KneeExtensionPath()[1]
     q = KIN.inverse(path)
     np.testing.assert_allclose(q[0], [0.900222, 0.97414, 0.97414, 0.958593], atol=2e-6)
     np.testing.assert_allclose(q[-1], [0.921954, 0.983616, 0.983616, 0.912414], atol=2e-6)
@@ -82,7 +82,7 @@ def test_inverse_matches_facts_joint_space_figures():
 
 
 def test_knee_path_inside_limits_and_away_from_singularities():
-    path = knee_extension_path()
+    path = KneeExtensionPath()[1]
     q = KIN.inverse(path)  # raises if a stroke or joint limit is left
     g = KIN.geometry
     assert np.all(q - np.asarray(g.q_min) > 0.05) and np.all(g.q_max - q > 0.1)
@@ -166,7 +166,7 @@ def test_pd_tracking_loop_closure_and_fk_of_plant():
     at 1 ms the plant's platform pose equals FK of its joints and IK returns them (1e-6)."""
     for time_step, gap_tol, fk_tol in ((0.005, 1e-5, 5e-6), (0.001, 1e-6, 1e-6)):
         builder, plant, robot = MakePlant(time_step)
-        traj = KneePathJointTrajectory(KIN, duration_s=4.0, hold_s=0.3)
+        traj = KneePathJointTrajectory(KIN, duration_s=4.0, hold_s=0.3, ramp_s=1.0)
         source = builder.AddSystem(TrajectorySource(traj, output_derivative_order=1))
         builder.Connect(source.get_output_port(), plant.get_desired_state_input_port(robot))
         diagram = builder.Build()

@@ -15,6 +15,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
+from rehab_drake.exercises import KneeExtensionPathParams, KneeExtensionPose
 from rehab_drake.limbs.leg import (
     AddLeg,
     AddLegPassiveTorques,
@@ -31,7 +32,6 @@ from rehab_drake.models.kinematics.lower_limb_pr4 import (
     ActuatorOrder,
     LowerLimbPr4Kinematics,
     SetLowerLimbPr4DefaultPose,
-    knee_extension_path,
 )
 from rehab_drake.systems.force_sensing import ForceTorqueSensor, ForceTorqueSensorParams
 
@@ -109,11 +109,14 @@ def AddLowerLimbPr4Station(
 
 
 def KneePathJointTrajectory(kinematics: LowerLimbPr4Kinematics, duration_s: float = 21.51,
-                            hold_s: float = 1.5, back_and_forth: bool = False):
-    """Joint trajectory q(t) (PiecewisePolynomial, 4 rows) of the knee-extension path,
-    sampled every 10 ms and interpolated shape-preserving (C1); optionally returning."""
+                            hold_s: float = 1.5, back_and_forth: bool = False,
+                            ramp_s: float = 2.0):
+    """Joint trajectory q(t) (PiecewisePolynomial, 4 rows) of the knee-extension path
+    (``rehab_drake.exercises``), sampled every 10 ms and interpolated shape-preserving (C1);
+    optionally returning."""
     ts = np.arange(0.0, duration_s + 1e-9, 0.01)
-    poses = knee_extension_path(ts, hold_s=hold_s, duration_s=duration_s)
+    poses = KneeExtensionPose(
+        ts, KneeExtensionPathParams(duration=duration_s, hold=hold_s, ramp=ramp_s))
     if back_and_forth:
         ts = np.concatenate([ts, ts[1:] + duration_s])
         poses = np.concatenate([poses, poses[::-1][1:]])
@@ -132,7 +135,7 @@ def MakeShowcaseDiagram(meshcat=None, time_step: float = RECOMMENDED_TIME_STEP,
     station = AddLowerLimbPr4Station(builder, time_step=time_step, leg_params=leg_params)
     half = 8.0
     traj = KneePathJointTrajectory(station.kinematics, duration_s=half, hold_s=0.5,
-                                   back_and_forth=True)
+                                   back_and_forth=True, ramp_s=1.5)
     source = builder.AddNamedSystem("knee_path", TrajectorySource(traj, output_derivative_order=1))
     builder.Connect(source.get_output_port(),
                     station.plant.get_desired_state_input_port(station.robot))

@@ -126,33 +126,6 @@ def PoseFromTransform(X_WP) -> np.ndarray:
     return np.array([T[0, 3], T[2, 3], np.arctan2(R[0, 2], R[2, 2]), np.arctan2(R[1, 0], R[1, 1])])
 
 
-def knee_extension_path(times=None, hold_s: float = 1.5, duration_s: float = 21.51):
-    """The knee-extension reference of paper 000, section IV-C, as poses (T, 4).
-
-    From [X_m, Z_m] = [-0.18, 0.9] to [0.0, 0.9] m along the half ellipse
-    ``X_m = -0.09 - 0.09 cos(phi)``, ``Z_m = 0.9 - 0.075 sin(phi)``, phi from 0 to pi (it dips
-    to Z_m = 0.825 midway; its IK reproduces the joint-space start, end and minima of the
-    facts file to 1e-5 m), theta = psi = 0. The path holds still ``hold_s`` at each end;
-    between the holds phi follows a quintic (rest to rest), the mean speed along the path
-    being 0.26 m / 18.5 s = 0.014 m/s (the paper's nominal 0.015 m/s). The lab's exact time
-    law is not published; this is a choice.
-
-    Args:
-        times: sample times (s); default 2152 samples at 10 ms (tau = 21.51 s).
-    """
-    if times is None:
-        times = np.arange(2152) * 0.01
-    t = np.asarray(times, float)
-    if not 0 <= 2 * hold_s < duration_s:
-        raise ValueError(f"hold_s must be in [0, duration_s/2), got {hold_s}")
-    s = np.clip((t - hold_s) / (duration_s - 2 * hold_s), 0.0, 1.0)
-    phi = np.pi * (10 * s**3 - 15 * s**4 + 6 * s**5)
-    pose = np.zeros(t.shape + (4,))
-    pose[..., 0] = -0.09 - 0.09 * np.cos(phi)
-    pose[..., 1] = 0.9 - 0.075 * np.sin(phi)
-    return pose
-
-
 class LowerLimbPr4Kinematics:
     """Inverse, forward and velocity kinematics of the 3UPS+RPU robot (paper 000, IV-A).
 
