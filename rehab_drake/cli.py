@@ -6,30 +6,60 @@ import time
 from pathlib import Path
 
 
-def _demo(args) -> int:
+def _knee(args) -> int:
+    from rehab_drake.analysis.knee_self_paced import (
+        FormatKneeSelfPacedSummary,
+        MeasureKneeSelfPaced,
+        WriteKneeSelfPacedFigures,
+    )
+    from rehab_drake.diagrams.knee_self_paced import (
+        SCENARIO_FILE,
+        LoadKneeSelfPacedScenario,
+        RunKneeSelfPaced,
+    )
+    from rehab_drake.diagrams.recording import MakeMeshcat, SaveRecording
+
+    scenario = LoadKneeSelfPacedScenario(filename=args.scenario or SCENARIO_FILE)
+    out = Path(args.out) / "knee_self_paced"
+    meshcat = None if args.no_record else MakeMeshcat()
+    r, gmr, _ = RunKneeSelfPaced(scenario, meshcat=meshcat, progress=not args.quiet)
+    files = [r.save(out / "results.npz")]
+    files += WriteKneeSelfPacedFigures(r, gmr, out)
+    if meshcat is not None:
+        files.append(SaveRecording(meshcat, out / "stage3_recording.html"))
+    print(FormatKneeSelfPacedSummary(r, MeasureKneeSelfPaced(r), files))
+    return 0
+
+
+def _synthetic(args) -> int:
     from rehab_drake.analysis.metrics import CountExceedances, CountReversals, TransitionTimes
-    from rehab_drake.analysis.self_paced import plot_force_demonstrations, plot_self_paced_run
+    from rehab_drake.analysis.self_paced import (
+        plot_fig6_demonstrations,
+        plot_fig7_stage3,
+        plot_fig8_stage3_motion,
+    )
     from rehab_drake.diagrams.self_paced_demo import LoadSelfPacedDemoScenario, RunSelfPacedDemo
 
     scenario = LoadSelfPacedDemoScenario(filename=args.scenario)
-    out = Path(args.out) / "self_paced_demo"
+    out = Path(args.out) / "synthetic_self_paced"
     start = time.perf_counter()
     r, gmr = RunSelfPacedDemo(scenario)
     wall = time.perf_counter() - start
     z_lim = scenario.gate.z_lim
     files = [
         r.save(out / "results.npz"),
-        plot_force_demonstrations(
+        plot_fig6_demonstrations(
             r.demo_time, r.demo_phase, r.demo_force, gmr, z_lim, out / "fig6_demonstrations.png",
             alpha_x=scenario.rdmp.alpha_x,
         ),
-        plot_self_paced_run(
-            r.time, r.force, r.mu, r.sigma, r.z, z_lim, r.phase, r.nu, out / "fig7_8_run.png",
+        plot_fig7_stage3(
+            r.time, r.force, r.mu, r.sigma, r.z, z_lim, r.phase, r.nu, out / "fig7_stage3.png",
             one_sided=scenario.gate.one_sided,
         ),
+        plot_fig8_stage3_motion(r.time, r.nu, out / "fig8_nu.png"),
     ]
     falls, rises = TransitionTimes(r.time, r.nu)
-    print("rehab_drake demo: reversible DMP + GMR z-score gate + synthetic impaired limb")
+    print("rehab_drake: reversible DMP + GMR z-score gate + synthetic impaired limb (no robot)")
     print(f"  simulated {scenario.duration:.1f} s in {wall:.2f} s wall")
     print(f"  band exceedances: {CountExceedances(r.z, z_lim, scenario.gate.one_sided)}, "
           f"reversals: {CountReversals(r.nu)}, peak z: {r.z.max():.1f} (z_lim {z_lim:g})")
@@ -50,6 +80,9 @@ def _show(args) -> int:
     return 0
 
 
+EXPERIMENTS = {"knee-self-paced": _knee, "synthetic-self-paced": _synthetic}
+
+
 def main(argv=None) -> int:
     from rehab_drake.models import ROBOTS
 
@@ -59,10 +92,18 @@ def main(argv=None) -> int:
         "published studies, closed-chain robots and patient limbs.",
     )
     sub = parser.add_subparsers(dest="command", required=True)
-    demo = sub.add_parser("demo", help="run the default demonstration and write its figures")
-    demo.add_argument("--out", default="out", help="output folder (default: out)")
-    demo.add_argument("--scenario", default=None, help="YAML file overriding the defaults")
-    demo.set_defaults(func=_demo)
+    demo = sub.add_parser(
+        "demo", help="the default job: the self-paced knee extension, figures and recording"
+    )
+    simulate = sub.add_parser("simulate", help="run one experiment")
+    simulate.add_argument("experiment", choices=sorted(EXPERIMENTS))
+    for p in (demo, simulate):
+        p.add_argument("--out", default="out", help="output folder (default: out)")
+        p.add_argument("--scenario", default=None, help="YAML file overriding the defaults")
+        p.add_argument("--no-record", action="store_true", help="skip the meshcat recording")
+        p.add_argument("--quiet", action="store_true", help="no progress bars")
+    demo.set_defaults(func=_knee)
+    simulate.set_defaults(func=lambda args: EXPERIMENTS[args.experiment](args))
     show = sub.add_parser("show", help="write a meshcat recording of a robot and its limb")
     show.add_argument("robot", choices=ROBOTS)
     show.add_argument("--out", default="out", help="output folder (default: out)")

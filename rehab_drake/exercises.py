@@ -2,6 +2,7 @@
 
 import dataclasses as dc
 import math
+import typing
 
 import numpy as np
 
@@ -27,8 +28,8 @@ class KneeExtensionPathParams:
         dt: sample time, s.
     """
 
-    start: tuple = (-0.18, 0.9)
-    end: tuple = (0.0, 0.9)
+    start: typing.Tuple[float, float] = (-0.18, 0.9)
+    end: typing.Tuple[float, float] = (0.0, 0.9)
     z_dip: float = 0.825
     duration: float = 21.51
     hold: float = 1.5

@@ -36,7 +36,7 @@ def _shade_directions(ax, t, nu):
         ax.axvline(t[e], color="k", lw=0.8, zorder=1)
 
 
-def plot_force_demonstrations(demo_time, demo_phase, demo_force, gmr, z_lim, path, alpha_x=2.0):
+def plot_fig6_demonstrations(demo_time, demo_phase, demo_force, gmr, z_lim, path, alpha_x=2.0):
     """Fig. 6: a) the force demonstrations over time with the GMR mean, the z_lim sigma band
     and the Gaussians as ellipses (mapped from phase to time); b) the phase over time."""
     demo_time, demo_phase = np.asarray(demo_time), np.asarray(demo_phase)
@@ -70,38 +70,75 @@ def plot_force_demonstrations(demo_time, demo_phase, demo_force, gmr, z_lim, pat
     return _save(fig, path)
 
 
-def plot_self_paced_run(time, force, mu, sigma, z, z_lim, phase, nu, path, one_sided=False):
-    """Fig. 7 (a: force against the GMR band, b: z-score with thresholds, c: phase) and
-    Fig. 8c (the relative velocity nu), forward and backward stretches shaded."""
+def plot_fig5_tracking(time, pose_ref, pose_meas, path):
+    """Fig. 5: reference and measured X_m and Z_m over time in one demonstration."""
     t = np.asarray(time)
-    fig, axes = plt.subplots(4, 1, figsize=(8, 9), sharex=True)
-    ax, bx, cx, dx = axes
-    for a in axes:
+    fig, axes = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
+    for ax, i, name in zip(axes, (0, 1), ("X_m", "Z_m"), strict=True):
+        ax.plot(t, pose_ref[:, i], "k--", lw=1.4, label="reference")
+        ax.plot(t, pose_meas[:, i], "C0", lw=1.0, label="measured")
+        ax.set_ylabel(f"${name[0]}_{{m}}$ (m)")
+        err = 1e3 * np.abs(pose_meas[:, i] - pose_ref[:, i])
+        ax.set_title(f"{'ab'[i]}) {name}: RMS error {1e3 * np.sqrt(np.mean((pose_meas[:, i] - pose_ref[:, i]) ** 2)):.2f} mm, max {err.max():.2f} mm")
+        ax.legend(loc="best", fontsize=8)
+    axes[-1].set_xlabel("t (s)")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_fig7_stage3(time, force, mu, sigma, z, z_lim, phase, nu, path, one_sided=False):
+    """Fig. 7: a) the stage-3 force against the GMR band, b) the z-score with its
+    thresholds, c) the phase; forward (blue) and backward (red) stretches shaded."""
+    t = np.asarray(time)
+    fig, (ax, bx, cx) = plt.subplots(3, 1, figsize=(8, 7.5), sharex=True)
+    for a in (ax, bx, cx):
         _shade_directions(a, t, nu)
-    valid = sigma > 0
-    ax.fill_between(
-        t, np.where(valid, mu - z_lim * sigma, np.nan), np.where(valid, mu + z_lim * sigma, np.nan),
-        color=BAND, alpha=0.5, label=r"$\mu_F \pm z_{lim}\sigma_F$",
-    )
+    valid = np.asarray(sigma) > 0
+    lo = np.where(valid, mu - z_lim * sigma, np.nan)
+    hi = np.where(valid, mu + z_lim * sigma, np.nan)
+    ax.fill_between(t, lo, hi, color=BAND, alpha=0.5, label=r"$\mu_F \pm z_{lim}\sigma_F$")
     ax.plot(t, np.where(valid, mu, np.nan), "k", lw=1, label=r"$\mu_F$")
-    ax.plot(t, force, "C0", lw=1.2, label="F (impaired limb)")
+    ax.plot(t, force, "C0", lw=1.0, label="F (impaired limb)")
     ax.set_ylabel("F (N)")
     ax.set_title("a) Representative force and the GMR band")
     ax.legend(loc="upper left", fontsize=8)
-    bx.plot(t, z, "C3", lw=1.2, label=r"$z_F$")
-    bx.axhline(z_lim, color="k", ls="--", lw=1, label=r"$\pm z_{lim}$" if not one_sided else r"$z_{lim}$")
+    bx.plot(t, z, "C3", lw=1.0, label=r"$z_F$")
+    bx.axhline(z_lim, color="k", ls="--", lw=1, label=r"$z_{lim}$" if one_sided else r"$\pm z_{lim}$")
     if not one_sided:
         bx.axhline(-z_lim, color="k", ls="--", lw=1)
     bx.set_ylabel("z-score")
-    bx.set_title("b) z-score")
+    bx.set_title(f"b) z-score (peak {np.max(z):.1f})")
     bx.legend(loc="upper left", fontsize=8)
     cx.plot(t, phase, "k")
     cx.set_ylabel("phase x")
+    cx.set_xlabel("t (s)")
     cx.set_title("c) Phase (falls forward, rises backward)")
-    dx.plot(t, nu, "C2")
-    dx.set_ylim(-1.1, 1.1)
-    dx.set_ylabel(r"$\nu$")
-    dx.set_xlabel("t (s)")
-    dx.set_title(r"Relative velocity $\nu$ (blue: forward, red: backward)")
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_fig8_stage3_motion(time, nu, path, pose_ref=None, pose_meas=None):
+    """Fig. 8: a) X_m and b) Z_m, reference and measured, with the forward (F, blue) and
+    backward (B, red) stretches and black lines at each change; c) the relative velocity.
+    Without poses, only c)."""
+    t = np.asarray(time)
+    rows = 1 if pose_ref is None else 3
+    fig, axes = plt.subplots(rows, 1, figsize=(8, 2.6 * rows + 0.6), sharex=True, squeeze=False)
+    axes = axes[:, 0]
+    for a in axes:
+        _shade_directions(a, t, nu)
+    if pose_ref is not None:
+        for ax, i, name in zip(axes[:2], (0, 1), ("X", "Z"), strict=True):
+            ax.plot(t, pose_ref[:, i], "k--", lw=1.3, label="reference")
+            ax.plot(t, pose_meas[:, i], "C0", lw=1.0, label="measured")
+            ax.set_ylabel(f"${name}_m$ (m)")
+            ax.set_title(f"{'ab'[i]}) ${name}_m$ (blue: forward F, red: backward B)")
+            ax.legend(loc="best", fontsize=8)
+    ax = axes[-1]
+    ax.plot(t, nu, "C2")
+    ax.set_ylim(-1.1, 1.1)
+    ax.set_ylabel(r"$\nu$")
+    ax.set_xlabel("t (s)")
+    ax.set_title(("c) " if rows == 3 else "") + r"Relative velocity $\nu$")
     fig.tight_layout()
     return _save(fig, path)

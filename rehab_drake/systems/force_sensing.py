@@ -256,8 +256,7 @@ class ForceTorqueSensor(LeafSystem):
         return self._params
 
     def _sample(self, context, discrete_state):
-        F = self._reactions.Eval(context)[self._joint_index]
-        raw = -np.concatenate([F.rotational(), F.translational()])
+        raw = -self._reactions.Eval(context)[self._joint_index].get_coeffs()  # [tau; f]
         w = raw
         if self._tare is not None:
             w = raw - self._tare.accumulate(context, discrete_state, raw)

@@ -22,6 +22,7 @@ of ``f(X) = |l(X)| - q``; the lab's ``f = q^2 - |l|^2`` has ``df/dX = -2 diag(q)
 """
 
 import dataclasses as dc
+import functools
 
 import numpy as np
 
@@ -426,7 +427,7 @@ def PlatformPose(plant, context, model_instance) -> np.ndarray:
 def LoopClosureGaps(plant, context, model_instance, geometry=None) -> np.ndarray:
     """Distance (m) between each UPS rod's spherical-joint centre and its platform point M_i
     (the three ball constraints of the model), shape (3,)."""
-    M = (geometry or LowerLimbPr4Geometry()).p_PM
+    M = _DefaultPlatformPoints() if geometry is None else geometry.p_PM
     X_WP = plant.EvalBodyPoseInWorld(context, plant.GetBodyByName("platform", model_instance))
     gaps = []
     for i in range(3):
@@ -434,6 +435,12 @@ def LoopClosureGaps(plant, context, model_instance, geometry=None) -> np.ndarray
         p_W = plant.EvalBodyPoseInWorld(context, rod).translation()
         gaps.append(np.linalg.norm(p_W - X_WP.multiply(M[i])))
     return np.array(gaps)
+
+
+@functools.lru_cache(maxsize=1)
+def _DefaultPlatformPoints() -> np.ndarray:
+    """p_PM of the default geometry (cached: LoopClosureGaps runs once per logged sample)."""
+    return LowerLimbPr4Geometry().p_PM
 
 
 def ActuatorOrder(plant, model_instance) -> list:

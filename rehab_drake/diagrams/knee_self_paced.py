@@ -1,0 +1,387 @@
+"""The self-paced knee extension of paper 000 on the 3UPS+RPU robot, end to end.
+
+Section IV-B, Fig. 2: stage 1 runs the passive exercise n times with the healthy leg (the
+gate bypassed, nu = 1), logging the phase and the representative force; stage 2 fits the
+GMR of the force over the phase; stage 3 runs the impaired leg with the gate closing the
+loop, so the leg's own resistance drives the trajectory back and forth. A sixth healthy run
+through the gate checks that a healthy leg never triggers a reversal.
+
+    plant (robot + leg) -> ForceTorqueSensor -> RepresentativeForce -> GmrZScoreGate
+        -> ReversibleDmp -> joint PID (plant PD + JointPidIntegral) -> plant
+"""
+
+import copy
+import dataclasses as dc
+import math
+import sys
+import time
+import typing
+from pathlib import Path
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
+
+from rehab_drake.analysis.results import Results
+from rehab_drake.config import LoadConfig
+from rehab_drake.diagrams.showcase_lower_limb_pr4 import AddLowerLimbPr4Station
+from rehab_drake.exercises import KneeExtensionPath, KneeExtensionPathParams
+from rehab_drake.learning import fit_gmr, fit_rdmp
+from rehab_drake.limbs.leg import LegParams, SetLegStaticPosture
+from rehab_drake.models.kinematics.lower_limb_pr4 import (
+    LoopClosureGaps,
+    PlatformPose,
+)
+from rehab_drake.systems import (
+    ForceTorqueSensorParams,
+    GateParams,
+    GmrZScoreGate,
+    RdmpParams,
+    RepresentativeForce,
+    ReversibleDmp,
+)
+from rehab_drake.systems.joint_control import AddJointPid, JointPidParams
+
+SCENARIO_FILE = Path(__file__).resolve().parents[1] / "scenarios" / "knee_self_paced.yaml"
+
+#: The force/torque sensor's noise of the lab's set-up, in SpatialForce order
+#: [Mx, My, Mz, Fx, Fy, Fz] (shared/reference/lower_limb_pr4_facts.md).
+SENSOR_NOISE_STD = [0.03, 0.03, 0.03, 0.5, 0.0675, 0.9]
+
+
+@dc.dataclass(frozen=True)
+class KneeSelfPacedScenario:
+    """The knee-extension experiment of paper 000; defaults are section IV-C's values.
+
+    Attributes:
+        path: the knee-extension path in platform coordinates (21.51 s, T_s = 10 ms).
+        rdmp: K = 1, D = 2, alpha_x = 2, T_s = 10 ms.
+        n_basis: RDMP kernels N = 1000.
+        gate: z_lim = 5, c1..c4 = 0.05, 0.01, 0.005, 0.001, nu_0 = 1.
+        n_demonstrations: healthy demonstrations n = 5 (stage 1).
+        n_components: Gaussians M = 8 (stage 2).
+        leg: the patient (seed, tone variation) and the impairment (knee range limit and
+            stiffness); stage 1 uses it healthy, stage 3 impaired. l_eq (foot length, foot
+            width, tibia length) comes from it.
+        sensor: the force/torque sensor (start-up tare, the lab's noise).
+        pid: the joint PID of the robot. The lab's gains (JointPidParams' defaults) let the
+            modelled robot sag 20 mm under the leg at the start (kp = 27 kN/m on the UPS
+            limbs: the real drives' friction and gearing hold what this model's ideal
+            prismatic joints do not); the defaults here are stiffer (kp = 1 MN/m, kd =
+            20 kN s/m, ki = 1 MN/(m s): a 1 s integral time), so the platform tracks within
+            0.4 mm, as Fig. 5 shows the real robot doing.
+        plant_time_step: the discrete plant's step, s. 10 ms (one step per control
+            sample): loop gap below 4e-6 m with the impaired leg, and 30x real time for the
+            whole experiment (5 ms: 1e-6 m, 25x; benchmarks/bench_knee_self_paced.py).
+        discrete_contact_approximation: the plant's discrete solver: "sap", "similar" or
+            "lagged" (all SAP-based: they take the closed chains' constraints and make the
+            PD implicit; the model has no contact, so they give the same motion, "similar"
+            10 % faster).
+        stage3_duration: length of the impaired run, s (the paper leaves the end to the
+            physiotherapist).
+        healthy_check: run a sixth healthy trial through the gate (it must never reverse).
+        knee_margin_deg: how far the impaired knee may be pushed past its range limit, deg
+            (what the robot travels while nu falls from 1 to 0 after the force leaves the
+            band: at the nominal 0.015 m/s and ~0.5 s, a few degrees of knee extension).
+        record_fps: frames per second of the meshcat recording.
+    """
+
+    path: KneeExtensionPathParams = KneeExtensionPathParams()
+    rdmp: RdmpParams = RdmpParams()
+    n_basis: int = 1000
+    gate: GateParams = GateParams()
+    n_demonstrations: int = 5
+    n_components: int = 8
+    leg: LegParams = LegParams()
+    sensor: ForceTorqueSensorParams = ForceTorqueSensorParams(
+        tare=True, tare_samples=10, tare_start=0.0, noise_std=tuple(SENSOR_NOISE_STD)
+    )
+    pid: JointPidParams = JointPidParams(
+        kp=[1.0e6] * 4, kd=[2.0e4] * 4, ki=[1.0e6] * 4, integral_limit=300.0
+    )
+    plant_time_step: float = 0.01
+    discrete_contact_approximation: str = "similar"
+    stage3_duration: float = 60.0
+    healthy_check: bool = True
+    knee_margin_deg: float = 5.0
+    record_fps: float = 30.0
+
+    def __post_init__(self):
+        if not (math.isfinite(self.plant_time_step) and 0 < self.plant_time_step <= 0.01):
+            raise ValueError(f"plant_time_step must be in (0, 0.01] s, got {self.plant_time_step}")
+        ratio = self.rdmp.time_step / self.plant_time_step
+        if abs(ratio - round(ratio)) > 1e-9:
+            raise ValueError(
+                f"rdmp.time_step ({self.rdmp.time_step}) must be a multiple of plant_time_step "
+                f"({self.plant_time_step})"
+            )
+        if abs(self.path.dt - self.rdmp.time_step) > 1e-12:
+            raise ValueError(f"path.dt ({self.path.dt}) must equal rdmp.time_step")
+        for name in ("gate", "sensor", "pid"):
+            if abs(getattr(self, name).time_step - self.rdmp.time_step) > 1e-12:
+                raise ValueError(f"{name}.time_step must equal rdmp.time_step ({self.rdmp.time_step})")
+        if self.discrete_contact_approximation not in ("sap", "similar", "lagged"):
+            raise ValueError(
+                "discrete_contact_approximation must be 'sap', 'similar' or 'lagged', got "
+                f"{self.discrete_contact_approximation!r}"
+            )
+        if not self.n_demonstrations >= 2:
+            raise ValueError(f"n_demonstrations must be >= 2, got {self.n_demonstrations}")
+        if not self.stage3_duration > 0:
+            raise ValueError(f"stage3_duration must be > 0 s, got {self.stage3_duration}")
+        if not self.knee_margin_deg >= 0:
+            raise ValueError(f"knee_margin_deg must be >= 0, got {self.knee_margin_deg}")
+        if not self.record_fps > 0:
+            raise ValueError(f"record_fps must be > 0, got {self.record_fps}")
+
+
+def LoadKneeSelfPacedScenario(filename=SCENARIO_FILE, data=None) -> KneeSelfPacedScenario:
+    """The scenario: the packaged YAML (or ``filename``), then ``data`` overriding it."""
+    return LoadConfig(KneeSelfPacedScenario, filename=filename, data=data)
+
+
+@dc.dataclass
+class KneeSelfPacedDiagram:
+    """What ``MakeKneeSelfPacedDiagram`` built: the diagram, its parts and its loggers."""
+
+    diagram: object
+    station: object
+    dmp: ReversibleDmp
+    gate: typing.Optional[GmrZScoreGate]
+    loggers: dict
+
+
+def MakeKneeSelfPacedDiagram(scenario: KneeSelfPacedScenario, stage: str, rdmp_model,
+                             gmr=None, impaired: typing.Optional[bool] = None, meshcat=None):
+    """Builds one stage's diagram.
+
+    Args:
+        scenario: the experiment (copied, never changed).
+        stage: "demonstration" (stage 1: nu = 1, the gate bypassed) or "reproduction"
+            (stage 3: the GMR gate closes the loop; needs ``gmr``).
+        rdmp_model: the RDMP of the joint path (``FitKneeRdmp``).
+        gmr: the fitted force model (stage 2), for "reproduction".
+        impaired: the leg's impairment; default healthy for stage 1, impaired for stage 3.
+        meshcat: a Meshcat to visualise the robot, the leg and the force arrow in.
+    """
+    if stage not in ("demonstration", "reproduction"):
+        raise ValueError(f"stage must be 'demonstration' or 'reproduction', got {stage!r}")
+    if stage == "reproduction" and gmr is None:
+        raise ValueError("the reproduction stage needs the fitted gmr (stage 2)")
+    scenario = copy.deepcopy(scenario)
+    impaired = (stage == "reproduction") if impaired is None else bool(impaired)
+    leg_params = dc.replace(scenario.leg, impaired=impaired)
+    b = DiagramBuilder()
+    station = AddLowerLimbPr4Station(
+        b, time_step=scenario.plant_time_step, leg_params=leg_params,
+        sensor_params=scenario.sensor,
+        discrete_contact_approximation=scenario.discrete_contact_approximation,
+    )
+    plant = station.plant
+    dmp = b.AddNamedSystem("rdmp", ReversibleDmp(rdmp_model, scenario.rdmp))
+    AddJointPid(b, plant, station.robot, dmp.GetOutputPort("position"),
+                dmp.GetOutputPort("velocity"), scenario.pid)
+    force = b.AddNamedSystem("representative_force", RepresentativeForce(*leg_params.l_eq))
+    b.Connect(station.sensor.GetOutputPort("wrench"), force.GetInputPort("wrench"))
+    gate = None
+    if stage == "reproduction":
+        gate = b.AddNamedSystem("gate", GmrZScoreGate(gmr, scenario.gate))
+        b.Connect(dmp.GetOutputPort("phase"), gate.GetInputPort("phase"))
+        b.Connect(force.GetOutputPort("force"), gate.GetInputPort("force"))
+        nu = gate.GetOutputPort("relative_velocity")
+    else:
+        nu = b.AddNamedSystem("nominal_velocity", ConstantVectorSource([1.0])).get_output_port()
+    b.Connect(nu, dmp.GetInputPort("relative_velocity"))
+    period = scenario.rdmp.time_step
+    ports = {
+        "phase": dmp.GetOutputPort("phase"),
+        "q_ref": dmp.GetOutputPort("position"),
+        "nu": nu,
+        "force": force.GetOutputPort("force"),
+        "wrench": station.sensor.GetOutputPort("wrench"),
+        "plant_state": plant.get_state_output_port(),
+    }
+    if gate is not None:
+        ports["z"] = gate.GetOutputPort("z_score")
+        ports["expected_force"] = gate.GetOutputPort("expected_force")
+        ports["gate_faults"] = gate.GetOutputPort("fault_count")
+    loggers = {}
+    for name, port in ports.items():
+        loggers[name] = b.AddNamedSystem(f"log_{name}", VectorLogSink(port.size(), period))
+        b.Connect(port, loggers[name].get_input_port())
+    if meshcat is not None:
+        from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
+
+        from rehab_drake.diagrams.recording import ForceArrow
+
+        MeshcatVisualizer.AddToBuilder(
+            b, station.scene_graph, meshcat,
+            MeshcatVisualizerParams(role=Role.kIllustration, publish_period=1 / scenario.record_fps),
+        )
+        arrow = b.AddNamedSystem("force_arrow", ForceArrow(
+            meshcat, plant, plant.GetJointByName("ft_sensor_weld", station.robot),
+            plant.GetFrameByName("boot_strap", station.robot),
+            publish_period=1 / scenario.record_fps, offset_W=(0.0, -0.12, 0.0)))
+        b.Connect(station.sensor.GetOutputPort("wrench"), arrow.GetInputPort("wrench"))
+        b.Connect(plant.get_body_poses_output_port(), arrow.GetInputPort("body_poses"))
+        meshcat.SetCameraPose(np.array([-0.05, -1.15, 1.2]), np.array([-0.2, 0.0, 0.85]))
+    return KneeSelfPacedDiagram(b.Build(), station, dmp, gate, loggers)
+
+
+def FitKneeRdmp(scenario: KneeSelfPacedScenario, kinematics):
+    """The joint path q_d = IK(p_d) (section IV-B) and its RDMP. Returns (t, pose, q, model)."""
+    t, pose = KneeExtensionPath(scenario.path)
+    q = kinematics.inverse(pose)
+    model = fit_rdmp(q, scenario.path.dt, n_basis=scenario.n_basis, alpha_x=scenario.rdmp.alpha_x)
+    return t, pose, q, model
+
+
+class _Progress:
+    """A one-line progress bar over simulated time on stderr."""
+
+    def __init__(self, label: str, duration: float, enabled: bool):
+        self.label, self.duration, self.enabled = label, duration, enabled
+
+    def __call__(self, t: float):
+        if self.enabled:
+            frac = min(t / self.duration, 1.0)
+            bar = "#" * int(30 * frac)
+            sys.stderr.write(f"\r  {self.label:<28s} [{bar:<30s}] {t:6.1f}/{self.duration:.1f} s")
+            if frac >= 1.0:
+                sys.stderr.write("\n")
+            sys.stderr.flush()
+
+
+def _simulate(built: KneeSelfPacedDiagram, duration, tone, progress, meshcat=None, fps=30.0):
+    """Runs one trial from the leg's static posture under ``tone``; returns (logs, wall s).
+
+    ``logs`` maps each logger's name to its samples, shape (T, size), and "time" to (T,).
+    """
+    simulator = Simulator(built.diagram)
+    root = simulator.get_mutable_context()
+    station = built.station
+    station.passive_torques.SetTone(root, tone)
+    plant_context = station.plant.GetMyMutableContextFromRoot(root)
+    SetLegStaticPosture(station.plant, plant_context, station.leg, tone)
+    if meshcat is not None:
+        meshcat.StartRecording(frames_per_second=fps, set_visualizations_while_recording=False)
+    start = time.perf_counter()
+    simulator.Initialize()
+    chunk = 1.0
+    t = 0.0
+    while t < duration - 1e-9:
+        t = min(t + chunk, duration)
+        simulator.AdvanceTo(t)
+        progress(t)
+    wall = time.perf_counter() - start
+    if meshcat is not None:
+        meshcat.StopRecording()
+    logs = {}
+    for name, logger in built.loggers.items():
+        log = logger.FindLog(root)
+        logs["time"] = log.sample_times()
+        logs[name] = log.data().T.copy()
+    return logs, wall
+
+
+def _robot_signals(station, plant_states):
+    """Platform pose, loop-closure gap and leg angles from the logged plant states."""
+    plant, robot = station.plant, station.robot
+    context = plant.CreateDefaultContext()
+    nq = plant.num_positions()
+    poses, gaps, legs = [], [], []
+    leg_joints = station.leg.joints
+    for x in plant_states:
+        plant.SetPositions(context, x[:nq])
+        poses.append(PlatformPose(plant, context, robot))
+        gaps.append(LoopClosureGaps(plant, context, robot).max())
+        legs.append([j.get_angle(context) for j in leg_joints])
+    return np.array(poses), np.array(gaps), np.array(legs)
+
+
+def RunKneeSelfPaced(scenario: KneeSelfPacedScenario = None, meshcat=None, progress: bool = False):
+    """Runs stages 1-3 (and the healthy check); returns (results, gmr, rdmp_model).
+
+    ``results`` (a Results) holds, per stage, every logged signal: ``demo_*`` arrays of shape
+    (n, T, ...) for stage 1, ``check_*`` for the healthy run through the gate, and the
+    stage-3 signals without prefix; ``meta`` holds the stage wall times. With ``meshcat``,
+    stage 3 is recorded (call ``SaveRecording`` after).
+    """
+    scenario = LoadKneeSelfPacedScenario() if scenario is None else scenario
+    r = Results()
+    # -- stage 1: demonstrations with the healthy leg, nu = 1 ------------------------------
+    t_path, pose_path, q_path, rdmp_model = _rdmp_for(scenario)
+    built = MakeKneeSelfPacedDiagram(scenario, "demonstration", rdmp_model)
+    duration = t_path[-1]
+    demos = []
+    wall1 = 0.0
+    for k in range(scenario.n_demonstrations):
+        tone = scenario.leg.trial_tone(k)
+        logs, wall = _simulate(built, duration, tone,
+                               _Progress(f"stage 1: demonstration {k + 1}", duration, progress))
+        wall1 += wall
+        demos.append(logs)
+    T = min(len(d["time"]) for d in demos)
+    r["demo_time"] = demos[0]["time"][:T]
+    r["demo_phase"] = np.array([d["phase"][:T, 0] for d in demos])
+    r["demo_force"] = np.array([d["force"][:T, 0] for d in demos])
+    r["demo_wrench"] = np.array([d["wrench"][:T] for d in demos])
+    r["demo_q_ref"] = np.array([d["q_ref"][:T] for d in demos])
+    pose0, gap0, leg0 = zip(*(_robot_signals(built.station, d["plant_state"][:T]) for d in demos),
+                            strict=True)
+    r["demo_pose"], r["demo_gap"], r["demo_leg"] = np.array(pose0), np.array(gap0), np.array(leg0)
+    r["path_time"], r["path_pose"], r["path_q"] = t_path, pose_path, q_path
+    # -- stage 2: GMR of the force over the phase ------------------------------------------
+    start = time.perf_counter()
+    gmr = fit_gmr(r["demo_phase"], r["demo_force"], n_components=scenario.n_components,
+                  random_state=scenario.leg.patient_seed)
+    wall2 = time.perf_counter() - start
+    walls = dict(wall_stage1=wall1, wall_stage2=wall2)
+    # -- healthy check: a sixth healthy trial through the gate -----------------------------
+    if scenario.healthy_check:
+        built = MakeKneeSelfPacedDiagram(scenario, "reproduction", rdmp_model, gmr, impaired=False)
+        logs, wall = _simulate(built, duration, scenario.leg.trial_tone(scenario.n_demonstrations),
+                               _Progress("healthy check through gate", duration, progress))
+        walls["wall_check"] = wall
+        r["check_time"] = logs["time"]
+        for key in ("phase", "nu", "z", "force"):
+            r[f"check_{key}"] = logs[key][:, 0]
+    # -- stage 3: the impaired leg drives the exercise -------------------------------------
+    built = MakeKneeSelfPacedDiagram(scenario, "reproduction", rdmp_model, gmr, impaired=True,
+                                     meshcat=meshcat)
+    tone = dc.replace(scenario.leg, impaired=True).trial_tone(scenario.n_demonstrations + 1)
+    logs, wall3 = _simulate(built, scenario.stage3_duration, tone,
+                            _Progress("stage 3: impaired leg", scenario.stage3_duration, progress),
+                            meshcat=meshcat, fps=scenario.record_fps)
+    walls["wall_stage3"] = wall3
+    r["time"] = logs["time"]
+    for key in ("phase", "nu", "z", "force", "gate_faults"):
+        r[key] = logs[key][:, 0]
+    r["mu"], r["sigma"] = logs["expected_force"][:, 0], logs["expected_force"][:, 1]
+    r["wrench"], r["q_ref"] = logs["wrench"], logs["q_ref"]
+    r["pose"], r["gap"], r["leg"] = _robot_signals(built.station, logs["plant_state"])
+    nq = built.station.plant.num_positions()
+    r["pose_ref"] = built.station.kinematics.forward(logs["q_ref"], pose_guess=r["pose"])
+    r["plant_q"] = logs["plant_state"][:, :nq]
+    r.meta.update(walls)
+    r.meta.update(
+        z_lim=scenario.gate.z_lim, one_sided=scenario.gate.one_sided,
+        knee_limit_deg=scenario.leg.knee_rom_limit_deg, knee_margin_deg=scenario.knee_margin_deg,
+        x_f=rdmp_model.xf, stage3_duration=scenario.stage3_duration,
+        demo_duration=float(duration),
+    )
+    return r, gmr, rdmp_model
+
+
+_RDMP_CACHE = {}
+
+
+def _rdmp_for(scenario):
+    """FitKneeRdmp for the scenario's path and RDMP settings, fitted once per setting."""
+    from rehab_drake.models.kinematics.lower_limb_pr4 import LowerLimbPr4Kinematics
+
+    key = (scenario.path, scenario.n_basis, scenario.rdmp.alpha_x)
+    if key not in _RDMP_CACHE:
+        _RDMP_CACHE[key] = FitKneeRdmp(scenario, LowerLimbPr4Kinematics())
+    return _RDMP_CACHE[key]

@@ -1,0 +1,27 @@
+# The self-paced knee extension of paper 000 (section IV-C). Every field left out keeps
+# the default of rehab_drake.diagrams.knee_self_paced.KneeSelfPacedScenario (the paper's
+# values); an unknown field is an error.
+path:
+  start: [-0.18, 0.9]      # [X_m, Z_m] m
+  end: [0.0, 0.9]
+  z_dip: 0.825             # lowest Z_m, midway (the lab's reference)
+  duration: 21.51          # s: 2152 samples at 10 ms
+  hold: 1.5                # s still at each end
+  dt: 0.01                 # T_s
+rdmp: {K: 1.0, D: 2.0, alpha_x: 2.0, time_step: 0.01}
+n_basis: 1000              # N
+gate: {z_lim: 5.0, c1: 0.05, c2: 0.01, c3: 0.005, c4: 0.001, nu0: 1.0, one_sided: false}
+n_demonstrations: 5        # n
+n_components: 8            # M
+leg:
+  patient_seed: 7
+  knee_rom_limit_deg: 62.0     # the impaired knee resists extension beyond this flexion
+  impairment_stiffness: 150.0  # N m/rad (the strap of Fig. 1b)
+pid:                       # joint PID: plant PD (kp, kd) + integral (ki), per prismatic joint
+  kp: [1.0e6, 1.0e6, 1.0e6, 1.0e6]
+  kd: [2.0e4, 2.0e4, 2.0e4, 2.0e4]
+  ki: [1.0e6, 1.0e6, 1.0e6, 1.0e6]
+  integral_limit: 300.0    # N
+plant_time_step: 0.01
+discrete_contact_approximation: similar
+stage3_duration: 60.0
