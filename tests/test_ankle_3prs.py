@@ -5,6 +5,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import assert_standalone_recording
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
@@ -234,17 +235,9 @@ def test_loop_closure_gap_under_pd_at_the_100hz_experiment_step(time_step, injur
 
 def _check_html(html):
     """Standalone (scripts embedded, nothing fetched) and holding the robot's animation."""
-    import base64
-    import re
-
-    assert len(html) > 1_000_000  # all scripts embedded
-    assert 'src="http' not in html and "src='http" not in html
-    blobs = [base64.b64decode(m.group(1)) for m in
-             re.finditer(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html)]
-    animations = [b for b in blobs if b"set_animation" in b]
-    assert len(animations) == 1
-    for name in (b"ankle_3prs/platform", b"ankle_3prs/leg2_bar", b"foot/shank", b"foot/foot"):
-        assert name in animations[0]
+    assert_standalone_recording(
+        html, ["ankle_3prs/platform", "ankle_3prs/leg2_bar", "foot/shank", "foot/foot"]
+    )
 
 
 def test_showcase_recording_is_standalone_with_animation(tmp_path):

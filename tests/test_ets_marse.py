@@ -1,11 +1,10 @@
 """ETS-MARSE (paper 002): model, DH kinematics, Jacobian, eq. 24 step, PD tracking, sensor."""
 
-import base64
 import math
-import re
 
 import numpy as np
 import pytest
+from helpers import assert_standalone_recording
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import WeldJoint
 from pydrake.systems.analysis import Simulator
@@ -279,20 +278,8 @@ def test_sensor_reads_the_band_force_with_robot_held_still():
     )
 
 
-def RecordedAnimation(html: str) -> bytes:
-    """The decoded meshcat ``set_animation`` command embedded in a StaticHtml file."""
-    for payload in re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html):
-        data = base64.b64decode(payload)
-        if b"set_animation" in data:
-            return data
-    return b""
-
-
 def test_showcase_recording_is_standalone_html_with_animation(tmp_path):
     path = RecordShowcase("ets_marse", tmp_path / "ets_marse.html", duration=0.5)
-    html = path.read_text(encoding="utf-8")
-    assert html.lstrip().lower().startswith("<!doctype html")
-    assert not re.search(r"<script[^>]+src=[\"']https?://", html), "must not load remote scripts"
-    animation = RecordedAnimation(html)
-    assert b"/ets_marse/link_7" in animation and b"/ets_marse/handle" in animation
-    assert b".position" in animation and b".quaternion" in animation
+    assert_standalone_recording(
+        path.read_text(encoding="utf-8"), ["/ets_marse/link_7", "/ets_marse/handle"]
+    )

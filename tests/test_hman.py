@@ -1,10 +1,9 @@
 """H-MAN (paper 003): model (eq. 10 mass and damping), PD tracking of eq. 25, sensor, showcase."""
 
-import base64
 import math
-import re
 
 import numpy as np
+from helpers import assert_standalone_recording
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
@@ -137,12 +136,4 @@ def test_sensor_reads_a_force_applied_at_the_handle():
 
 def test_showcase_recording_is_standalone_html_with_animation(tmp_path):
     path = RecordShowcase("hman", tmp_path / "hman.html", duration=0.5)
-    html = path.read_text(encoding="utf-8")
-    assert html.lstrip().lower().startswith("<!doctype html")
-    assert not re.search(r"<script[^>]+src=[\"']https?://", html)
-    animation = b""
-    for payload in re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", html):
-        data = base64.b64decode(payload)
-        if b"set_animation" in data:
-            animation = data
-    assert b"/hman/handle" in animation and b".position" in animation
+    assert_standalone_recording(path.read_text(encoding="utf-8"), ["/hman/handle"])

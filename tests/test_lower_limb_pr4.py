@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from helpers import assert_standalone_recording
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.analysis import Simulator
@@ -190,8 +191,7 @@ def test_showcase_html_is_standalone_with_animation(tmp_path):
     from rehab_drake.diagrams.showcase import RecordShowcase
 
     path = RecordShowcase("lower_limb_pr4", tmp_path / "lower_limb_pr4.html", duration=0.5)
-    html = path.read_text(encoding="utf-8")
-    assert html.lstrip().lower().startswith("<!doctype html") or "<html" in html[:200].lower()
-    assert "<script src=" not in html  # everything embedded
-    assert "animation" in html.lower()
-    assert "platform" in html and "thigh" in html
+    assert_standalone_recording(
+        path.read_text(encoding="utf-8"),
+        ["lower_limb_pr4/platform", "lower_limb_pr4/ups1_rod", "leg/thigh", "leg/shank"],
+    )

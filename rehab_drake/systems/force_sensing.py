@@ -129,7 +129,14 @@ def RepresentativeForce_(T):
                 self.DeclarePeriodicDiscreteUpdateEvent(
                     period_sec=time_step, offset_sec=0.0, update=self._sample
                 )
-            self.DeclareVectorOutputPort("force", 1, self._calc_force)
+            # explicit prerequisites: feedthrough from ``wrench`` (and the tare's state), known
+            # without Drake's symbolic probe of the calc
+            self.DeclareVectorOutputPort(
+                "force", 1, self._calc_force,
+                prerequisites_of_calc={
+                    self.input_port_ticket(self._wrench.get_index()), self.xd_ticket()
+                },
+            )
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, *other._args, converter=converter)

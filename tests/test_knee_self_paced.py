@@ -1,0 +1,121 @@
+"""The self-paced knee extension of paper 000, end to end (issue: the default job).
+
+The module runs the real default scenario once through the command line's own path
+(``rehab-drake simulate knee-self-paced``): five healthy demonstrations, the GMR, a sixth
+healthy run through the gate and 60 s of the impaired leg, with the recording.
+"""
+
+import numpy as np
+import pytest
+from helpers import assert_standalone_recording
+
+from rehab_drake.analysis.knee_self_paced import MeasureKneeSelfPaced
+from rehab_drake.analysis.results import Results
+from rehab_drake.cli import main
+from rehab_drake.diagrams.knee_self_paced import (
+    KneeSelfPacedScenario,
+    LoadKneeSelfPacedScenario,
+    MakeKneeSelfPacedDiagram,
+)
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("out")
+    assert main(["simulate", "knee-self-paced", "--out", str(out), "--quiet"]) == 0
+    folder = out / "knee_self_paced"
+    r = Results.load(folder / "results.npz")
+    return folder, r, MeasureKneeSelfPaced(r)
+
+
+def test_stage1_tracks_the_reference_and_the_demonstrations_differ(run):
+    _, r, m = run
+    assert r.demo_force.shape[0] == 5
+    assert max(m.tracking_rms) < 2e-3 and max(m.tracking_max) < 2e-3  # m
+    assert m.demo_spread > 0.1  # N: the trials' tone differs
+    # the force norm grows along the extension as in the lab's demonstrations (1 -> 18 N)
+    mean = r.demo_force.mean(axis=0)
+    assert mean[50:150].mean() < 3.0 and 10.0 < mean[-200:].mean() < 25.0
+
+
+def test_a_healthy_run_through_the_gate_never_reverses(run):
+    _, r, m = run
+    assert m.check_max_abs_z < r.meta["z_lim"]
+    assert m.check_reversals == 0 and r.check_nu.min() == 1.0
+    assert r.check_phase[-1] == pytest.approx(r.meta["x_f"])
+
+
+def test_stage3_the_impaired_leg_drives_reversals(run):
+    _, r, m = run
+    z_lim = r.meta["z_lim"]
+    assert m.attempts >= 2
+    assert m.peak_z > 1.5 * z_lim
+    assert m.fall_times and max(m.fall_times) < 1.2  # nu 1 -> -1 within about a second
+    assert m.rise_times and min(m.rise_times) > 3 * max(m.fall_times)
+    assert m.phase_went_back
+    assert np.all(np.abs(r.nu) <= 1.0)
+    # the exercise never completes: the knee's limit stops it
+    assert r.phase.min() > r.meta["x_f"] + 0.1
+
+
+def test_the_knee_is_not_pushed_past_its_limit_by_more_than_the_margin(run):
+    _, r, m = run
+    assert m.knee_min_deg < m.knee_limit_deg  # the limb did reach its limit (attempts)
+    assert m.knee_overshoot_deg <= r.meta["knee_margin_deg"]
+
+
+def test_loop_closure_and_no_nan(run):
+    _, r, m = run
+    assert m.max_gap <= 1e-5
+    assert m.nan_signals == ()
+
+
+def test_figures_and_recording_are_written(run):
+    folder, _, _ = run
+    for name in ("fig5_tracking", "fig6_demonstrations", "fig7_stage3_force", "fig8_stage3_motion"):
+        png = (folder / f"{name}.png").read_bytes()
+        assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 30_000
+    html = (folder / "stage3_recording.html").read_text(encoding="utf-8")
+    assert_standalone_recording(
+        html, ["lower_limb_pr4/platform", "leg/shank", "/force_arrow", "/force_arrow/shaft"]
+    )
+
+
+def test_a_shortened_scenario_file_runs_through_the_same_path(tmp_path, capsys):
+    scenario = tmp_path / "short.yaml"
+    scenario.write_text(
+        "n_demonstrations: 2\nhealthy_check: false\nstage3_duration: 2.0\nn_basis: 400\n"
+        "path: {duration: 8.0, hold: 0.5, ramp: 1.0}\n"
+    )
+    assert main(["simulate", "knee-self-paced", "--scenario", str(scenario), "--out",
+                 str(tmp_path), "--no-record", "--quiet"]) == 0
+    r = Results.load(tmp_path / "knee_self_paced" / "results.npz")
+    assert r.demo_force.shape == (2, 801)
+    assert r.time[-1] == pytest.approx(2.0, abs=0.011)
+    assert not (tmp_path / "knee_self_paced" / "stage3_recording.html").exists()
+    assert "stage 3" in capsys.readouterr().out
+
+
+def test_scenario_defaults_are_the_papers_and_yaml_is_strict():
+    s = LoadKneeSelfPacedScenario()
+    assert (s.gate.z_lim, s.gate.c1, s.gate.c2, s.gate.c3, s.gate.c4) == (5.0, 0.05, 0.01, 0.005, 0.001)
+    assert (s.rdmp.K, s.rdmp.D, s.rdmp.alpha_x, s.n_basis) == (1.0, 2.0, 2.0, 1000)
+    assert (s.n_demonstrations, s.n_components, s.path.dt, s.path.duration) == (5, 8, 0.01, 21.51)
+    assert s.path.start == (-0.18, 0.9) and s.path.end == (0.0, 0.9)
+    assert s.leg.l_eq == (s.leg.foot_length, s.leg.foot_width, s.leg.shank_length)
+    # a field left out keeps its default
+    assert LoadKneeSelfPacedScenario(data="stage3_duration: 5.0\n").gate == s.gate
+    with pytest.raises(RuntimeError, match="speed"):
+        LoadKneeSelfPacedScenario(data="speed: 1.0\n")
+    with pytest.raises(ValueError, match="z_lim"):
+        LoadKneeSelfPacedScenario(data="gate: {z_lim: 0.0}\n")
+    with pytest.raises(ValueError, match="plant_time_step"):
+        KneeSelfPacedScenario(plant_time_step=0.003)
+
+
+def test_builder_rejects_bad_stages():
+    s = LoadKneeSelfPacedScenario()
+    with pytest.raises(ValueError, match="stage"):
+        MakeKneeSelfPacedDiagram(s, "rehearsal", rdmp_model=None)
+    with pytest.raises(ValueError, match="gmr"):
+        MakeKneeSelfPacedDiagram(s, "reproduction", rdmp_model=None)
