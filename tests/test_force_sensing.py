@@ -59,6 +59,22 @@ def test_tare_removes_the_first_sample():
     assert sys.get_output_port().Eval(ctx)[0] == pytest.approx(5.0, rel=1e-12)
 
 
+def test_tare_runs_over_autodiff():
+    """The tare's update works with AutoDiffXd scalars (linearising a tared diagram)."""
+    from pydrake.systems.analysis import Simulator_
+
+    rf = RepresentativeForce(0.25, 0.1, 0.4, tare=True, tare_samples=2).ToAutoDiffXd()
+    sim = Simulator_[AutoDiffXd](rf)
+    ctx = sim.get_mutable_context()
+    w = np.array([0.1, 0.2, 0.3, 1.0, 2.0, 3.0])
+    rf.get_input_port().FixValue(ctx, InitializeAutoDiff(w).ravel())
+    sim.AdvanceTo(0.05)
+    rf.get_input_port().FixValue(ctx, InitializeAutoDiff(w + [0, 0, 0, 3.0, 0, 4.0]).ravel())
+    out = rf.get_output_port().Eval(ctx)[0]
+    assert out.value() == pytest.approx(5.0, rel=1e-12)
+    assert np.all(np.isfinite(out.derivatives()))
+
+
 def test_untared_force_keeps_the_bias():
     rf = RepresentativeForce(0.25, 0.1, 0.4)
     assert rf.num_discrete_state_groups() == 0

@@ -168,7 +168,7 @@ def test_ports(gmr):
 @pytest.mark.parametrize(
     "field, value",
     [("z_lim", 0.0), ("c1", -0.05), ("c3", np.nan), ("nu0", 1.5), ("time_step", 0.0),
-     ("fault_excess", -1.0)],
+     ("fault_excess", -1.0), ("sigma_floor", 0.0), ("max_nu_step", 0.0), ("max_nu_step", 3.0)],
 )
 def test_params_reject_bad_values(field, value):
     with pytest.raises(ValueError, match=field):
@@ -183,3 +183,33 @@ def test_params_load_from_yaml():
 def test_rejects_a_non_gmr():
     with pytest.raises(ValueError, match="GmrModel"):
         GmrZScoreGate(object())
+
+
+def test_nu_change_per_step_is_bounded(gmr):
+    """A force spike of z = 1e6 would reverse nu in one step by eq. 21 alone; the safety
+    limit spreads the reversal over 2 / max_nu_step steps."""
+    times = np.arange(0, 1.0, TS)
+    mu, sigma = gmr.predict(0.5)
+    force = np.full(times.shape, mu)
+    force[20:] = mu + 1e6 * sigma
+    logs, _ = _run_gate(gmr, 0.5, times, force, 0.9)
+    nu = logs["relative_velocity"][0]
+    assert np.abs(np.diff(nu)).max() <= P.max_nu_step + 1e-12
+    assert nu[-1] == -1.0
+    assert np.argmax(nu <= -1.0) - np.argmax(nu < 1.0) >= int(2 / P.max_nu_step) - 1
+
+
+def test_sigma_floor_bounds_the_z_score():
+    """A GMR fitted to identical demonstrations has a near-zero spread: z stays finite and
+    bounded by (F - mu) / sigma_floor."""
+    x = np.tile(np.exp(-2 * np.linspace(0, 1, 500)), 3)
+    f = 5.0 + 2.0 * x
+    flat = fit_gmr(x, f, n_components=2, reg_covar=1e-12)
+    gate = GmrZScoreGate(flat, GateParams(sigma_floor=0.05))
+    ctx = gate.CreateDefaultContext()
+    gate.GetInputPort("phase").FixValue(ctx, [0.5])
+    gate.GetInputPort("force").FixValue(ctx, [flat.predict(0.5)[0] + 1.0])
+    sim = Simulator(gate, ctx)
+    sim.AdvanceTo(0.005)
+    z = gate.GetOutputPort("z_score").Eval(sim.get_context())[0]
+    assert np.isfinite(z) and z <= 1.0 / 0.05 + 1e-9

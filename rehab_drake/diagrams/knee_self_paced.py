@@ -30,8 +30,9 @@ from rehab_drake.exercises import KneeExtensionPath, KneeExtensionPathParams
 from rehab_drake.learning import fit_gmr, fit_rdmp
 from rehab_drake.limbs.leg import LegParams, SetLegStaticPosture
 from rehab_drake.models.kinematics.lower_limb_pr4 import (
-    LoopClosureGaps,
-    PlatformPose,
+    LoopClosureBodies,
+    LoopClosureGapsFromPoses,
+    PoseFromTransform,
 )
 from rehab_drake.systems import (
     ForceTorqueSensorParams,
@@ -290,14 +291,14 @@ def _robot_signals(station, plant_states):
     plant, robot = station.plant, station.robot
     context = plant.CreateDefaultContext()
     nq = plant.num_positions()
-    poses, gaps, legs = [], [], []
-    leg_joints = station.leg.joints
-    for x in plant_states:
+    X_WP = np.empty((len(plant_states), 4, 4))
+    p_WRods = np.empty((len(plant_states), 3, 3))
+    for k, x in enumerate(plant_states):
         plant.SetPositions(context, x[:nq])
-        poses.append(PlatformPose(plant, context, robot))
-        gaps.append(LoopClosureGaps(plant, context, robot).max())
-        legs.append([j.get_angle(context) for j in leg_joints])
-    return np.array(poses), np.array(gaps), np.array(legs)
+        X_WP[k], p_WRods[k] = LoopClosureBodies(plant, context, robot)
+    legs = plant_states[:, [j.position_start() for j in station.leg.joints]]
+    gaps = LoopClosureGapsFromPoses(X_WP, p_WRods).max(axis=-1)
+    return PoseFromTransform(X_WP), gaps, legs
 
 
 def RunKneeSelfPaced(scenario: KneeSelfPacedScenario = None, meshcat=None, progress: bool = False):

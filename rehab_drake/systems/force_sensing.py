@@ -26,6 +26,21 @@ def _check_tare(tare_samples, tare_start):
         raise ValueError(f"tare_start must be a finite time >= 0 s, got {tare_start}")
 
 
+def _all_finite(values) -> bool:
+    """True when every entry is finite: floats, or AutoDiffXd by value; symbolic entries
+    have no value to check and count as finite."""
+    values = np.asarray(values)
+    if values.dtype != object:
+        return bool(np.all(np.isfinite(values)))
+    for v in values:
+        value = getattr(v, "value", None)
+        if value is None:
+            return True  # symbolic
+        if not math.isfinite(value()):
+            return False
+    return True
+
+
 class _Tare:
     """Start-up calibration shared by the sensing systems: the mean of the first samples.
 
@@ -44,7 +59,7 @@ class _Tare:
         acc = context.get_discrete_state(self.group).CopyToVector()
         if acc[6] >= self.samples or context.get_time() < self.start - 1e-12:
             return acc[:6]
-        if not all(math.isfinite(float(v)) for v in sample):
+        if not _all_finite(sample):
             return acc[:6]  # a broken sample never enters the bias
         acc[6] += 1.0
         acc[:6] += (sample - acc[:6]) / acc[6]

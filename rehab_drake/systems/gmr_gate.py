@@ -25,6 +25,16 @@ class GateParams:
             not finite (>= 0). Such a sample is abnormal: the reversal branch runs with
             z = z_lim + fault_excess, so nu heads back about as fast as for a real excess
             of that size (the default 5 turns nu from 1 to -1 in about 0.8 s).
+        sigma_floor: smallest sigma_F used in eq. 20, N (> 0): a GMR whose conditional
+            spread collapses somewhere (few demonstrations agreeing exactly) cannot turn
+            sensor noise into an enormous z.
+        max_nu_step: safety limit on |nu_k - nu_{k-1}| per step (> 0). Eq. 21 changes nu by
+            c1 nu^2 + c2 (z - z_lim) per step when abnormal, so the printed law itself
+            reverses in a single step once z > z_lim + (2 - c1) / c2 (200 with the paper's
+            constants); the limit keeps the reversal to at least 2 / max_nu_step steps
+            (0.1 s by default), so the reference velocity of eqs. 7-10 never jumps from
+            forward to backward in one step. With the paper's constants it binds only for
+            z > z_lim + 15.
     """
 
     z_lim: float = 5.0
@@ -36,6 +46,8 @@ class GateParams:
     time_step: float = 0.01
     one_sided: bool = False
     fault_excess: float = 5.0
+    sigma_floor: float = 0.01
+    max_nu_step: float = 0.2
 
     def __post_init__(self):
         for name in ("z_lim", "c1", "c2", "c3", "c4"):
@@ -48,6 +60,10 @@ class GateParams:
             raise ValueError(f"time_step must be in (0, 0.1] s, got {self.time_step}")
         if not (math.isfinite(self.fault_excess) and self.fault_excess >= 0):
             raise ValueError(f"fault_excess must be a finite value >= 0, got {self.fault_excess}")
+        if not (math.isfinite(self.sigma_floor) and self.sigma_floor > 0):
+            raise ValueError(f"sigma_floor must be a finite value > 0 N, got {self.sigma_floor}")
+        if not (math.isfinite(self.max_nu_step) and 0 < self.max_nu_step <= 2):
+            raise ValueError(f"max_nu_step must be in (0, 2], got {self.max_nu_step}")
 
 
 def nu_law(nu_prev, z, z_lim, c1, c2, c3, c4, one_sided=False) -> float:
@@ -83,7 +99,8 @@ class GmrZScoreGate(LeafSystem):
 
     Every ``time_step`` the gate reads the phase x and the representative force F, predicts
     (mu_F, sigma_F) = GMR(x) (eqs. 12-18), computes z_F = (F - mu_F) / sigma_F (eq. 20) and
-    updates nu_k by eq. 21 from nu_{k-1} (``nu_law``). ``expected_force`` is [mu_F, sigma_F].
+    updates nu_k by eq. 21 from nu_{k-1} (``nu_law``), its change per step bounded by
+    ``max_nu_step`` (a safety limit, see GateParams). ``expected_force`` is [mu_F, sigma_F].
     All outputs are state, updated together, so nothing reads an input at output time and a
     loop through a ReversibleDmp closes without an algebraic loop.
 
@@ -138,21 +155,20 @@ class GmrZScoreGate(LeafSystem):
 
     def _update(self, context, discrete_state):
         z_lim, c1, c2, c3, c4 = context.get_numeric_parameter(self._gains).get_value().tolist()
-        nu_prev = context.get_discrete_state(self._nu).get_value()[0]
-        x = self._phase.Eval(context)[0]
-        force = self._force.Eval(context)[0]
+        nu_prev = context.get_discrete_state(self._nu).GetAtIndex(0)
+        x = float(self._phase.Eval(context)[0])
+        force = float(self._force.Eval(context)[0])
         if math.isfinite(x) and math.isfinite(force):
             mu, sigma = self._gmr._predict_scalar(x)
-            z = (force - mu) / max(sigma, 1e-12)  # eq. 20
-            discrete_state.set_value(self._expected, [mu, sigma])
+            z = (force - mu) / max(sigma, self._params.sigma_floor)  # eq. 20
+            discrete_state.get_mutable_value(self._expected)[:] = (mu, sigma)
         else:
             z = z_lim + self._params.fault_excess
-            discrete_state.set_value(
-                self._faults, context.get_discrete_state(self._faults).get_value() + 1.0
-            )
+            discrete_state.get_mutable_value(self._faults)[0] += 1.0
         nu = nu_law(nu_prev, z, z_lim, c1, c2, c3, c4, self._params.one_sided)  # eq. 21
-        discrete_state.set_value(self._nu, [nu])
-        discrete_state.set_value(self._z, [z])
+        step = self._params.max_nu_step
+        discrete_state.get_mutable_value(self._nu)[0] = min(max(nu, nu_prev - step), nu_prev + step)
+        discrete_state.get_mutable_value(self._z)[0] = z
 
     def set_gains(self, context, **gains):
         """Changes any of z_lim, c1, c2, c3, c4 in ``context`` (validated as GateParams)."""

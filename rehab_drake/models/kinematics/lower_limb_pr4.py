@@ -116,15 +116,23 @@ def _rot(theta, psi):
 
 
 def PoseFromTransform(X_WP) -> np.ndarray:
-    """[X_m, Z_m, theta, psi] of a platform pose ``X_WP`` (RigidTransform or 4x4 matrix).
+    """[X_m, Z_m, theta, psi] of a platform pose ``X_WP`` (RigidTransform, 4x4 matrix, or an
+    array of them (..., 4, 4): then (..., 4)).
 
     Inverts ``R = Ry(theta) Rz(psi)``: ``psi = atan2(R10, R11)``, ``theta = atan2(R02, R22)``.
     The y translation and the third rotation are not platform coordinates (the RPU limb keeps
     them zero); use ``TransformResidual`` to check them.
     """
     T = X_WP.GetAsMatrix4() if hasattr(X_WP, "GetAsMatrix4") else np.asarray(X_WP)
-    R = T[:3, :3]
-    return np.array([T[0, 3], T[2, 3], np.arctan2(R[0, 2], R[2, 2]), np.arctan2(R[1, 0], R[1, 1])])
+    return np.stack(
+        [
+            T[..., 0, 3],
+            T[..., 2, 3],
+            np.arctan2(T[..., 0, 2], T[..., 2, 2]),
+            np.arctan2(T[..., 1, 0], T[..., 1, 1]),
+        ],
+        axis=-1,
+    )
 
 
 class LowerLimbPr4Kinematics:
@@ -427,14 +435,28 @@ def PlatformPose(plant, context, model_instance) -> np.ndarray:
 def LoopClosureGaps(plant, context, model_instance, geometry=None) -> np.ndarray:
     """Distance (m) between each UPS rod's spherical-joint centre and its platform point M_i
     (the three ball constraints of the model), shape (3,)."""
-    M = _DefaultPlatformPoints() if geometry is None else geometry.p_PM
+    X_WP, p_WRods = LoopClosureBodies(plant, context, model_instance)
+    return LoopClosureGapsFromPoses(X_WP, p_WRods, geometry)
+
+
+def LoopClosureBodies(plant, context, model_instance):
+    """The platform's pose (4x4) and the three UPS rods' origins (3, 3) in the world."""
     X_WP = plant.EvalBodyPoseInWorld(context, plant.GetBodyByName("platform", model_instance))
-    gaps = []
-    for i in range(3):
-        rod = plant.GetBodyByName(f"ups{i + 1}_rod", model_instance)
-        p_W = plant.EvalBodyPoseInWorld(context, rod).translation()
-        gaps.append(np.linalg.norm(p_W - X_WP.multiply(M[i])))
-    return np.array(gaps)
+    p_WRods = np.array([
+        plant.EvalBodyPoseInWorld(
+            context, plant.GetBodyByName(f"ups{i + 1}_rod", model_instance)).translation()
+        for i in range(3)
+    ])
+    return X_WP.GetAsMatrix4(), p_WRods
+
+
+def LoopClosureGapsFromPoses(X_WP, p_WRods, geometry=None) -> np.ndarray:
+    """The loop-closure gaps (..., 3) from platform poses (..., 4, 4) and rod origins
+    (..., 3, 3), as ``LoopClosureBodies`` returns them (vectorised over samples)."""
+    M = (_DefaultPlatformPoints() if geometry is None else geometry.p_PM)[:3]  # UPS points
+    X = np.asarray(X_WP)
+    p_WM = np.einsum("...ij,kj->...ki", X[..., :3, :3], M) + X[..., None, :3, 3]
+    return np.linalg.norm(np.asarray(p_WRods) - p_WM, axis=-1)
 
 
 @functools.lru_cache(maxsize=1)
