@@ -210,8 +210,8 @@ def test_plant_pose_equals_fk_and_ik_of_it_returns_joints():
 def test_loop_closure_gap_under_pd_at_the_100hz_experiment_step(time_step, injured):
     # The 100 Hz experiments of paper 001 run the plant at DEFAULT_TIME_STEP (2 ms), which
     # holds the gap with the injured foot pushed past its range; a healthy foot allows 5 ms.
-    # The benchmark measures 1, 2, 5, 10 ms over 10 s.
-    parts = MakeAnkle3PrsTrackingDiagram(time_step=time_step, duration=4.0,
+    # 10 s through the workspace (heave, pitch and roll); the benchmark measures 1-10 ms.
+    parts = MakeAnkle3PrsTrackingDiagram(time_step=time_step, duration=10.0,
                                          foot_params=FootParams(injured=injured))
     sim = Simulator(parts.diagram)
     plant, robot = parts.plant, parts.robot
@@ -225,8 +225,8 @@ def test_loop_closure_gap_under_pd_at_the_100hz_experiment_step(time_step, injur
         errors.append(np.max(np.abs(q - parts.trajectory.value(context.get_time()).ravel())))
 
     sim.set_monitor(monitor)
-    sim.AdvanceTo(4.0)
-    assert len(gaps) >= 4.0 / time_step
+    sim.AdvanceTo(10.0)
+    assert len(gaps) >= 10.0 / time_step
     assert max(gaps) <= 1e-5
     assert max(errors) < 4e-3  # the plant's PD tracks within a few mm (paper: about 1 mm)
     poses = WorkspacePoses(np.linspace(0, 4, 50))

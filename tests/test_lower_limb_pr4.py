@@ -187,6 +187,52 @@ def test_pd_tracking_loop_closure_and_fk_of_plant():
         assert track < 1e-3, (time_step, track)
 
 
+def _workspace_poses(t):
+    """A path through the workspace moving all four coordinates, eased in from the knee
+    path's start over the first second."""
+    t = np.asarray(t, float)
+    ease = np.clip(t, 0.0, 1.0) ** 2 * (3 - 2 * np.clip(t, 0.0, 1.0))
+    pose = np.zeros(t.shape + (4,))
+    pose[..., 0] = -0.18 + ease * (0.07 + 0.05 * np.sin(2 * np.pi * t / 5.0))
+    pose[..., 1] = 0.9 - ease * (0.04 + 0.03 * np.sin(2 * np.pi * t / 3.3))
+    pose[..., 2] = ease * 0.15 * np.sin(2 * np.pi * t / 4.0)
+    pose[..., 3] = ease * 0.10 * np.sin(2 * np.pi * t / 6.0)
+    return pose
+
+
+def test_loop_closure_over_10_s_through_the_workspace_with_the_leg():
+    """At the experiments' step (models.RECOMMENDED_TIME_STEPS, 10 ms), the plant's PD
+    tracks 10 s through the workspace (X_m, Z_m, theta and psi all moving) with the leg
+    strapped on, and the closed chains stay within 1e-5 m."""
+    from pydrake.trajectories import PiecewisePolynomial
+
+    from rehab_drake.diagrams.showcase_lower_limb_pr4 import AddLowerLimbPr4Station
+    from rehab_drake.limbs.leg import LegParams
+    from rehab_drake.models import RECOMMENDED_TIME_STEPS
+
+    time_step = RECOMMENDED_TIME_STEPS["lower_limb_pr4"]
+    ts = np.arange(0.0, 10.0 + 1e-9, 0.01)
+    poses = _workspace_poses(ts)
+    traj = PiecewisePolynomial.CubicShapePreserving(ts, KIN.inverse(poses).T, True)
+    builder = DiagramBuilder()
+    station = AddLowerLimbPr4Station(builder, time_step=time_step, leg_params=LegParams())
+    source = builder.AddSystem(TrajectorySource(traj, output_derivative_order=1))
+    builder.Connect(source.get_output_port(),
+                    station.plant.get_desired_state_input_port(station.robot))
+    simulator = Simulator(builder.Build())
+    plant, robot = station.plant, station.robot
+    context = plant.GetMyContextFromRoot(simulator.get_mutable_context())
+    gap = track = 0.0
+    for t in np.arange(0.05, 10.0 + 1e-9, 0.05):
+        simulator.AdvanceTo(t)
+        gap = max(gap, LoopClosureGaps(plant, context, robot).max())
+        track = max(track, np.abs(PlatformPose(plant, context, robot) - _workspace_poses(t)).max())
+    assert np.ptp(poses[:, 2]) > 0.25 and np.ptp(poses[:, 3]) > 0.15
+    assert gap <= 1e-5, gap
+    # within about one 10 ms step of the motion (theta moves up to 0.24 rad/s)
+    assert track < 5e-3, track
+
+
 def test_showcase_html_is_standalone_with_animation(tmp_path):
     from rehab_drake.diagrams.showcase import RecordShowcase
 

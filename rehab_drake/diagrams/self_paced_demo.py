@@ -8,6 +8,7 @@ pushes the force out of the band and turns the exercise back, again and again.
 
 import copy
 import dataclasses as dc
+import typing
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
@@ -20,7 +21,13 @@ from rehab_drake.exercises import KneeExtensionPath, KneeExtensionPathParams
 from rehab_drake.learning import fit_gmr, fit_rdmp
 from rehab_drake.limbs.synthetic import SyntheticForceParams, SyntheticLimbForce
 from rehab_drake.models.kinematics.lower_limb_pr4 import LowerLimbPr4Kinematics
-from rehab_drake.systems import GateParams, GmrZScoreGate, RdmpParams, ReversibleDmp
+from rehab_drake.systems import (
+    GateParams,
+    GmrZScoreGate,
+    RdmpParams,
+    RepresentativeForce,
+    ReversibleDmp,
+)
 
 
 @dc.dataclass(frozen=True)
@@ -37,6 +44,8 @@ class SelfPacedDemoScenario:
         n_components: Gaussians M.
         duration: length of the impaired run, s (> 0).
         seed: seed of the demonstrations.
+        l_eq: equivalent lengths of the RepresentativeForce (foot length, foot width,
+            tibia length of the lab's leg model), m.
     """
 
     path: KneeExtensionPathParams = KneeExtensionPathParams()
@@ -48,6 +57,7 @@ class SelfPacedDemoScenario:
     n_components: int = 8
     duration: float = 25.0
     seed: int = 0
+    l_eq: typing.Tuple[float, float, float] = (0.2023, 0.10, 0.3842)
 
     def __post_init__(self):
         if not self.duration > 0:
@@ -88,7 +98,8 @@ def FitSelfPacedModels(scenario: SelfPacedDemoScenario):
 
 
 def MakeSelfPacedDemoDiagram(scenario: SelfPacedDemoScenario, rdmp_model, gmr):
-    """Wires ReversibleDmp -> SyntheticLimbForce -> GmrZScoreGate -> ReversibleDmp.
+    """Wires ReversibleDmp -> SyntheticLimbForce -> RepresentativeForce -> GmrZScoreGate
+    -> ReversibleDmp.
 
     Returns (diagram, loggers) with loggers a dict of VectorLogSink by signal name.
     """
@@ -96,17 +107,19 @@ def MakeSelfPacedDemoDiagram(scenario: SelfPacedDemoScenario, rdmp_model, gmr):
     b = DiagramBuilder()
     dmp = b.AddNamedSystem("rdmp", ReversibleDmp(rdmp_model, scenario.rdmp))
     limb = b.AddNamedSystem("limb", SyntheticLimbForce(scenario.force))
+    force = b.AddNamedSystem("representative_force", RepresentativeForce(*scenario.l_eq))
     gate = b.AddNamedSystem("gate", GmrZScoreGate(gmr, scenario.gate))
     b.Connect(dmp.GetOutputPort("phase"), limb.GetInputPort("phase"))
     b.Connect(dmp.GetOutputPort("phase"), gate.GetInputPort("phase"))
-    b.Connect(limb.GetOutputPort("force"), gate.GetInputPort("force"))
+    b.Connect(limb.GetOutputPort("wrench"), force.GetInputPort("wrench"))
+    b.Connect(force.GetOutputPort("force"), gate.GetInputPort("force"))
     b.Connect(gate.GetOutputPort("relative_velocity"), dmp.GetInputPort("relative_velocity"))
     period = scenario.rdmp.time_step
     loggers = {}
     for name, port in (
         ("phase", dmp.GetOutputPort("phase")),
         ("q_ref", dmp.GetOutputPort("position")),
-        ("force", limb.GetOutputPort("force")),
+        ("force", force.GetOutputPort("force")),
         ("nu", gate.GetOutputPort("relative_velocity")),
         ("z", gate.GetOutputPort("z_score")),
         ("expected_force", gate.GetOutputPort("expected_force")),

@@ -15,7 +15,7 @@ from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 from rehab_drake.limbs.foot import AddFoot, AddPassiveAnkleTorque, FootParams
-from rehab_drake.models import AddRobot
+from rehab_drake.models import RECOMMENDED_TIME_STEPS, AddRobot
 from rehab_drake.models.kinematics.ankle_3prs import Ankle3PrsKinematics
 
 #: Plant step for the 100 Hz experiments of paper 001 (5 plant steps per controller step).
@@ -23,7 +23,7 @@ from rehab_drake.models.kinematics.ankle_3prs import Ankle3PrsKinematics
 #: largest loop gap is 7.7e-6 m at 5 ms with a healthy foot but 2.1e-5 m with the injured
 #: foot pushed past its range (larger constraint forces); 2 ms keeps both below 1e-5 m
 #: (1.2e-6 and 3.4e-6 m) at 10-13x real time.
-DEFAULT_TIME_STEP = 0.002
+DEFAULT_TIME_STEP = RECOMMENDED_TIME_STEPS["ankle_3prs"]
 
 
 def WorkspacePoses(t, amplitude=(0.05, 0.20, 0.30), period=(8.0, 5.0, 4.0), ramp=1.0,

@@ -26,7 +26,7 @@ from rehab_drake.limbs.leg import (
     LegTone,
     SetLegStaticPosture,
 )
-from rehab_drake.models import AddRobot
+from rehab_drake.models import RECOMMENDED_TIME_STEPS, AddRobot
 from rehab_drake.models.kinematics.lower_limb_pr4 import (
     ACTUATED_JOINTS,
     ActuatorOrder,
@@ -35,9 +35,8 @@ from rehab_drake.models.kinematics.lower_limb_pr4 import (
 )
 from rehab_drake.systems.force_sensing import ForceTorqueSensor, ForceTorqueSensorParams
 
-#: The plant step recommended for the 100 Hz experiments of paper 000 (see the report in
-#: benchmarks/bench_models_lower_limb_pr4.py): loop gap below 1e-6 m, stable leg.
-RECOMMENDED_TIME_STEP = 0.005
+#: The plant step of the 100 Hz experiments of paper 000 (see models.RECOMMENDED_TIME_STEPS).
+RECOMMENDED_TIME_STEP = RECOMMENDED_TIME_STEPS["lower_limb_pr4"]
 
 
 @dc.dataclass

@@ -90,7 +90,7 @@ class SyntheticForceParams:
 
 
 class SyntheticLimbForce(LeafSystem):
-    """The representative force of a synthetic limb at the current phase.
+    """The wrench of a synthetic limb at the current phase, as a force sensor would read it.
 
     .. pydrake_system::
 
@@ -98,11 +98,12 @@ class SyntheticLimbForce(LeafSystem):
         input_ports:
         - phase
         output_ports:
-        - force
+        - wrench
 
-    force = healthy_mean(x) + impaired_excess(x) (see SyntheticForceParams). Direct
-    feedthrough from ``phase``; a ReversibleDmp's phase is state, so a loop through a
-    GmrZScoreGate has no algebraic loop.
+    wrench = [0, 0, 0, 0, 0, -F] (SpatialForce order: the limb pushing down on the sensor)
+    with F = healthy_mean(x) + impaired_excess(x) (see SyntheticForceParams), so a
+    RepresentativeForce downstream reads F. Direct feedthrough from ``phase``; a
+    ReversibleDmp's phase is state, so a loop through a GmrZScoreGate has no algebraic loop.
 
     Args:
         params: see SyntheticForceParams.
@@ -112,9 +113,9 @@ class SyntheticLimbForce(LeafSystem):
         super().__init__()
         self._params = params
         self._phase = self.DeclareVectorInputPort("phase", 1)
-        self.DeclareVectorOutputPort("force", 1, self._calc)
+        self.DeclareVectorOutputPort("wrench", 6, self._calc)
 
     def _calc(self, context, output):
         x = self._phase.Eval(context)[0]
         p = self._params
-        output.SetAtIndex(0, float(p.healthy_mean(x) + p.impaired_excess(x)))
+        output.SetFromVector([0.0, 0.0, 0.0, 0.0, 0.0, -float(p.healthy_mean(x) + p.impaired_excess(x))])
