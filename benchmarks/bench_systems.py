@@ -4,7 +4,7 @@
 
 Prints, with the target of each and whether it is met:
 - one ReversibleDmp step (N = 1000 kernels, 4 DOF) inside a Simulator, over and above an
-  empty simulator step;
+  empty simulator step (the system's own cost), and with that step included;
 - one GmrZScoreGate step inside a Simulator;
 - one scalar GmrModel.predict (mu and sigma), and a batch of 2150 phases.
 For reference it also times the dense (all-N-kernels) evaluation of the same forcing term,
@@ -93,7 +93,7 @@ def main():
     print("rehab_drake benchmark: self-paced systems of paper 000 (one run, this machine)")
     print(f"  empty simulator step (subtracted below)                 {idle * 1e6:9.2f} us")
     _line("ReversibleDmp step, N = 1000, 4 DOF, in a Simulator", dmp * 1e6, 20)
-    print(f"    (with the empty step included: {(dmp + idle) * 1e6:.2f} us)")
+    _line("  the same with the simulator's own step included", (dmp + idle) * 1e6, 20)
     _line("GmrZScoreGate step (8 Gaussians), in a Simulator", gate * 1e6, 20)
     _line("GmrModel.predict, one scalar phase (mu, sigma)", predict * 1e6, 20)
     _line("GmrModel.predict, 2150 phases (mu, sigma)", batch * 1e6, 1000)

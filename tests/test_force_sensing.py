@@ -148,6 +148,8 @@ def _read(diagram, sensor, t):
 
 def test_sensor_reads_the_load_weight_and_its_moment():
     diagram, sensor = _hanging_load(ForceTorqueSensorParams())
+    # the reaction forces hold the static load from t = 0 (the first sample)
+    np.testing.assert_allclose(_read(diagram, sensor, 0.0)[5], -MASS * G, rtol=1e-9)
     w = _read(diagram, sensor, 0.05)
     f = np.array([0, 0, -MASS * G])
     tau = np.cross(P_JCOM, f)

@@ -109,6 +109,8 @@ def test_rejects_bad_data():
         fit_gmr(x, x, reg_covar=0.0)
     with pytest.raises(ValueError, match="finite"):
         fit_gmr(x, x, n_components=2).predict(np.nan)
+    with pytest.raises(ValueError, match="finite"):
+        fit_gmr(x, x, n_components=2).predict(np.array([0.5, np.inf]))
 
 
 def test_model_rejects_a_mixture_of_the_wrong_kind():

@@ -94,8 +94,16 @@ def test_nu_minus_one_climbs_back_at_the_same_rate(knee):
 
 
 @settings(max_examples=40, deadline=None)
-@given(st.lists(st.floats(-1.0, 1.0), min_size=1, max_size=300))
+@given(
+    st.lists(
+        st.one_of(st.floats(-1.0, 1.0), st.floats(allow_nan=True, allow_infinity=True)),
+        min_size=1,
+        max_size=300,
+    )
+)
 def test_phase_stays_clipped_under_any_nu_sequence(nus):
+    """Any nu, in range, far out of it, NaN or infinite: the phase stays in [x_f, x_0] and
+    every output stays finite."""
     model = _shared_model()
     dmp = _shared_dmp()
     ctx = _context(dmp)
@@ -103,7 +111,8 @@ def test_phase_stays_clipped_under_any_nu_sequence(nus):
         _step(dmp, ctx, nu)
         x = _phase(dmp, ctx)
         assert model.xf <= x <= model.x0
-        assert np.all(np.isfinite(_position(dmp, ctx)))
+        for port in ("position", "velocity", "acceleration"):
+            assert np.all(np.isfinite(dmp.GetOutputPort(port).Eval(ctx)))
 
 
 _CACHE = {}

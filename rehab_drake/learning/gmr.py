@@ -80,16 +80,22 @@ class GmrModel:
             return self._predict_scalar(float(x))
         x = np.asarray(x, float)
         flat = x.reshape(-1)
+        if not np.all(np.isfinite(flat)):
+            raise ValueError("x must be finite (no NaN or inf)")
         d = flat[:, None] - self._mu_i[None, :]
-        logp = self._log_norm[None, :] - self._half_prec[None, :] * d * d
-        logp -= logp.max(axis=1, keepdims=True)
-        h = np.exp(logp)
-        h /= h.sum(axis=1, keepdims=True)  # eq. 15
+        h = self._responsibilities(d)  # eq. 15
         mu_k = self._mu_o[None, :] + self._slope[None, :] * d  # eq. 13
         mu = np.einsum("mk,mk->m", h, mu_k)  # eq. 17
         var = np.einsum("mk,mk->m", h, self._cond_var[None, :] + mu_k * mu_k) - mu * mu  # eq. 18
         sigma = np.sqrt(np.maximum(var, 0.0))
         return mu.reshape(x.shape), sigma.reshape(x.shape)
+
+    def _responsibilities(self, d):
+        """h_i (eqs. 15-16) from the offsets d = x - mu_i^I, shape (M samples, components)."""
+        logp = self._log_norm[None, :] - self._half_prec[None, :] * d * d
+        logp -= logp.max(axis=1, keepdims=True)
+        h = np.exp(logp)
+        return h / h.sum(axis=1, keepdims=True)
 
     def _predict_scalar(self, x: float):
         if not math.isfinite(x):
@@ -116,12 +122,8 @@ class GmrModel:
 
     def responsibilities(self, x):
         """h_i(x) of eq. 15, shape (len(x), M)."""
-        x = np.atleast_1d(np.asarray(x, float))
-        d = x[:, None] - self._mu_i[None, :]
-        logp = self._log_norm[None, :] - self._half_prec[None, :] * d * d
-        logp -= logp.max(axis=1, keepdims=True)
-        h = np.exp(logp)
-        return h / h.sum(axis=1, keepdims=True)
+        x = np.atleast_1d(np.asarray(x, float)).reshape(-1)
+        return self._responsibilities(x[:, None] - self._mu_i[None, :])
 
 
 def fit_gmr(

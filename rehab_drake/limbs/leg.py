@@ -239,12 +239,20 @@ def PassiveTorques(tone: LegTone, q, v) -> np.ndarray:
     ``tau_knee += k_i (knee_limit - b) - d_i min(v_knee, 0)`` (it pushes toward flexion and
     damps only further extension).
     """
-    q = np.asarray(q, float)
     v = np.asarray(v, float)
-    tau = -np.asarray(tone.stiffness) * (q - np.asarray(tone.rest)) - np.asarray(tone.damping) * v
-    excess = tone.knee_limit - q[1]
+    tau = _ElasticTorques(np.asarray(tone.stiffness), np.asarray(tone.rest), tone.knee_limit,
+                          tone.impairment_stiffness, tone.impairment_damping,
+                          np.asarray(q, float), v)
+    return tau - np.asarray(tone.damping) * v
+
+
+def _ElasticTorques(k, rest, knee_limit, k_i, d_i, q, v) -> np.ndarray:
+    """PassiveTorques without the viscous tone: what LegPassiveTorques applies (the plant's
+    joint damping is the viscous part)."""
+    tau = -k * (q - rest)
+    excess = knee_limit - q[1]
     if excess > 0:
-        tau[1] += tone.impairment_stiffness * excess - tone.impairment_damping * min(v[1], 0.0)
+        tau[1] += k_i * excess - d_i * min(v[1], 0.0)
     return tau
 
 
@@ -450,15 +458,8 @@ class LegPassiveTorques(LeafSystem):
     def _calc(self, context, output):
         x = self._state.Eval(context)
         p = context.get_numeric_parameter(self._tone_index).get_value()
-        k, d, rest = p[0:3], p[3:6], p[6:9]
-        lim, ki, di = p[9], p[10], p[11]
-        q, v = x[:3], x[3:]
-        tau = -k * (q - rest)
-        excess = lim - q[1]
-        if excess > 0:
-            tau[1] += ki * excess - di * min(v[1], 0.0)
         out = np.zeros(self._nv)
-        out[self._vi] = tau
+        out[self._vi] = _ElasticTorques(p[0:3], p[6:9], p[9], p[10], p[11], x[:3], x[3:])
         output.SetFromVector(out)
 
 

@@ -10,8 +10,9 @@ from pydrake.multibody.math import SpatialForce
 from pydrake.systems.framework import LeafSystem, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-#: Length of the precomputed noise table of ForceTorqueSensor (samples).
-_NOISE_TABLE = 1 << 15
+#: Length of the precomputed noise table of ForceTorqueSensor (samples): the noise repeats
+#: after 131072 samples (22 min at 100 Hz, 131 s at 1 kHz); 6.3 MB per noisy sensor.
+_NOISE_TABLE = 1 << 17
 
 
 def _check_positive(name, value):
@@ -106,7 +107,9 @@ def RepresentativeForce_(T):
             tare: subtract the start-up bias (off by default).
             time_step: sampling period of the tare in s, in (0, 0.1].
             tare_samples: samples averaged into the bias (>= 1).
-            tare_start: time of the first tare sample in s (>= 0).
+            tare_start: time of the first tare sample in s (>= 0), or None: one
+                ``time_step``, the first sample that a sampled sensor upstream (a
+                ForceTorqueSensor, whose output is zero until its first update) delivers.
 
         References:
             Escarabajal et al., IEEE RA-L 8(7), 2023, section IV-B, Fig. 3.
@@ -120,7 +123,7 @@ def RepresentativeForce_(T):
             tare: bool = False,
             time_step: float = 0.01,
             tare_samples: int = 1,
-            tare_start: float = 0.0,
+            tare_start: typing.Optional[float] = None,
             converter=None,
         ):
             LeafSystem_[T].__init__(self, converter)
@@ -128,6 +131,7 @@ def RepresentativeForce_(T):
                 _check_positive(name, value)
             if not (math.isfinite(time_step) and 0 < time_step <= 0.1):
                 raise ValueError(f"time_step must be in (0, 0.1] s, got {time_step}")
+            tare_start = time_step if tare_start is None else tare_start
             _check_tare(tare_samples, tare_start)
             self._args = (l_eq_x, l_eq_y, l_eq_z, bool(tare), time_step, tare_samples, tare_start)
             # [tau_x, tau_y, tau_z, f_x, f_y, f_z] -> [Fx, Fy, Fz, My/lz, Mz/lx, Mx/ly]
@@ -182,7 +186,8 @@ class ForceTorqueSensorParams:
             ``tare_start`` on).
         tare_samples: samples averaged into the bias (>= 1).
         tare_start: time of the first tare sample in s (>= 0). The plant's reaction forces
-            are zero before its first step, so the default skips the sample at t = 0.
+            at t = 0 already hold the static load (measured: tests/test_force_sensing.py),
+            so the default tares from the first sample.
         noise_std: standard deviation of white Gaussian noise per component, in SpatialForce
             order [Mx, My, Mz, Fx, Fy, Fz] (N m, N), each >= 0.
         cutoff_hz: first-order low-pass cutoff in Hz (> 0), or None for no filter; it must
@@ -193,7 +198,7 @@ class ForceTorqueSensorParams:
     time_step: float = 0.01
     tare: bool = False
     tare_samples: int = 1
-    tare_start: float = 0.01
+    tare_start: float = 0.0
     noise_std: typing.Tuple[float, float, float, float, float, float] = (0.0,) * 6
     cutoff_hz: typing.Optional[float] = None
     seed: int = 0
@@ -234,8 +239,9 @@ class ForceTorqueSensor(LeafSystem):
     exerts on the parent side (the robot), -F_CJc_Jc: about Jc's origin, expressed in Jc,
     in SpatialForce order [Mx, My, Mz, Fx, Fy, Fz]. With the limb hanging still on the
     sensor it reads the limb's weight share along gravity, as a real sensor under the load.
-    Then, in order: the start-up bias is removed (``tare``), noise is added (a table drawn
-    once from ``seed``, so runs repeat) and the first-order filter runs. The output is
+    Then, in order: the start-up bias is removed (``tare``), noise is added (a table of
+    131072 samples drawn once from ``seed``, indexed by the sample count, so runs repeat and
+    each context draws the same sequence) and the first-order filter runs. The output is
     state: it lags the plant by at most one sample, like a sampled sensor, and forms no
     algebraic loop.
 
