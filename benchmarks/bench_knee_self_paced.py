@@ -29,12 +29,18 @@ def _plant_only(scenario):
     """Wall time of one knee path (21.51 s) of the robot + leg + sensor, no Python controller."""
     b = DiagramBuilder()
     station = AddLowerLimbPr4Station(
-        b, time_step=scenario.plant_time_step, leg_params=scenario.leg,
+        b,
+        time_step=scenario.plant_time_step,
+        leg_params=scenario.leg,
         sensor_params=scenario.sensor,
         discrete_contact_approximation=scenario.discrete_contact_approximation,
     )
-    traj = KneePathJointTrajectory(station.kinematics, duration_s=scenario.path.duration,
-                                   hold_s=scenario.path.hold, ramp_s=scenario.path.ramp)
+    traj = KneePathJointTrajectory(
+        station.kinematics,
+        duration_s=scenario.path.duration,
+        hold_s=scenario.path.hold,
+        ramp_s=scenario.path.ramp,
+    )
     src = b.AddSystem(TrajectorySource(traj, output_derivative_order=1))
     b.Connect(src.get_output_port(), station.plant.get_desired_state_input_port(station.robot))
     sim = Simulator(b.Build())
@@ -60,8 +66,10 @@ def _report(label, scenario):
     simulated = sum(s for s, _ in sims.values())
     sim_wall = sum(w for _, w in sims.values())
     plant = _plant_only(scenario)
-    print(f"{label}: plant step {1e3 * scenario.plant_time_step:g} ms "
-          f"({scenario.discrete_contact_approximation})")
+    print(
+        f"{label}: plant step {1e3 * scenario.plant_time_step:g} ms "
+        f"({scenario.discrete_contact_approximation})"
+    )
     for name, (sim, wall) in sims.items():
         print(f"  {name:<15s} {sim:7.2f} s simulated in {wall:6.2f} s: {sim / wall:6.1f}x real time")
     print(f"  {'stage 2':<15s} GMR fit {meta['wall_stage2']:.2f} s")
@@ -69,19 +77,26 @@ def _report(label, scenario):
     rtf = simulated / total
     print(f"  whole experiment (fits, post-processing included) {total:.2f} s wall: {rtf:.1f}x")
     share = plant / (meta["wall_stage1"] / n)
-    print(f"  wall time of one demonstration: plant (robot + leg model) {100 * share:.0f} %, "
-          f"Python controller systems and logging {100 * (1 - share):.0f} %")
-    print(f"  loop-closure gap, max over all runs: {1e6 * m.max_gap:.2f} um; tracking RMS "
-          f"{1e3 * max(m.tracking_rms):.2f} mm")
+    print(
+        f"  wall time of one demonstration: plant (robot + leg model) {100 * share:.0f} %, "
+        f"Python controller systems and logging {100 * (1 - share):.0f} %"
+    )
+    print(
+        f"  loop-closure gap, max over all runs: {1e6 * m.max_gap:.2f} um; tracking RMS "
+        f"{1e3 * max(m.tracking_rms):.2f} mm"
+    )
     ok = rtf >= 30 and m.max_gap <= 1e-5
-    print(f"  target: whole experiment >= 30x with gap <= 10 um: {'meets' if ok else 'MISSES'} "
-          f"(ratio {rtf / 30:.2f}, gap ratio {m.max_gap / 1e-5:.2f})")
+    print(
+        f"  target: whole experiment >= 30x with gap <= 10 um: {'meets' if ok else 'MISSES'} "
+        f"(ratio {rtf / 30:.2f}, gap ratio {m.max_gap / 1e-5:.2f})"
+    )
 
 
 def main():
     scenario = LoadKneeSelfPacedScenario()
-    RunKneeSelfPaced(LoadKneeSelfPacedScenario(
-        data="n_demonstrations: 2\nstage3_duration: 1.0\nhealthy_check: false\n"))  # warm-up
+    RunKneeSelfPaced(
+        LoadKneeSelfPacedScenario(data="n_demonstrations: 2\nstage3_duration: 1.0\nhealthy_check: false\n")
+    )  # warm-up
     _report("scenario default", scenario)
     _report("5 ms step", LoadKneeSelfPacedScenario(data="plant_time_step: 0.005\n"))
 

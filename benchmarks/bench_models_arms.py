@@ -36,9 +36,7 @@ def _run(diagram, log, duration):
 
 def BenchEtsMarse(time_step):
     builder = DiagramBuilder()
-    plant, _, model = AddEtsMarseWithBand(
-        builder, time_step, ElasticBandParams(), arm_visuals=False
-    )
+    plant, _, model = AddEtsMarseWithBand(builder, time_step, ElasticBandParams(), arm_visuals=False)
     kin = EtsMarseKinematics(plant, model)
     # 10 s: 0.5 s hold, 1.5 s approach, 4 x 1.875 s sides, 0.5 s hold
     traj = MakeSquareJointTrajectory(kin, segment_time=1.875)
@@ -56,10 +54,7 @@ def BenchEtsMarse(time_step):
         for k in range(0, q.shape[1], 5)
     )
     sv = np.array(
-        [
-            np.linalg.svd(kin.jacobian(q_des[:, k]), compute_uv=False)
-            for k in range(0, q.shape[1], 10)
-        ]
+        [np.linalg.svd(kin.jacobian(q_des[:, k]), compute_uv=False) for k in range(0, q.shape[1], 10)]
     )
     return rtf, joint_err, handle_err, (sv[:, 0] / sv[:, -1]).max(), sv[:, -1].min()
 
@@ -88,14 +83,11 @@ def main():
             f"{'ets_marse':10s} {h * 1e3:4.0f}ms {rtf:15.1f}  "
             f"joint {je:.2e} rad, handle {he * 1e3:.2f} mm   0 (serial)"
         )
-    print(
-        f"  ETS-MARSE Jacobian along the square: max cond {cond:.1f}, min singular value {smin:.3f}"
-    )
+    print(f"  ETS-MARSE Jacobian along the square: max cond {cond:.1f}, min singular value {smin:.3f}")
     for h in (1e-3, 2e-3, 5e-3):
         rtf, e = BenchHman(h)
         print(
-            f"{'hman':10s} {h * 1e3:4.0f}ms {rtf:15.1f}  "
-            f"handle {e * 1e3:.2f} mm                  0 (serial)"
+            f"{'hman':10s} {h * 1e3:4.0f}ms {rtf:15.1f}  handle {e * 1e3:.2f} mm                  0 (serial)"
         )
 
 

@@ -33,8 +33,11 @@ DURATION = 21.51
 def Run(time_step, leg_params=LegParams(), check_every=0.05):
     builder = DiagramBuilder()
     st = AddLowerLimbPr4Station(
-        builder, time_step=time_step, leg_params=leg_params,
-        sensor_params=ForceTorqueSensorParams(tare=True, tare_samples=5, tare_start=0.05))
+        builder,
+        time_step=time_step,
+        leg_params=leg_params,
+        sensor_params=ForceTorqueSensorParams(tare=True, tare_samples=5, tare_start=0.05),
+    )
     traj = KneePathJointTrajectory(st.kinematics, duration_s=DURATION, hold_s=1.5)
     src = builder.AddSystem(TrajectorySource(traj, output_derivative_order=1))
     builder.Connect(src.get_output_port(), st.plant.get_desired_state_input_port(st.robot))
@@ -68,20 +71,29 @@ def main():
     kin = LowerLimbPr4Kinematics()
     path = KneeExtensionPath()[1]
     m = kin.singularity_measures(path)
-    print("knee-extension path (2152 samples): det(J_x) in "
-          f"[{m['det'].min():.4f}, {m['det'].max():.4f}] (lab threshold 0.015), "
-          f"cond(J_x) in [{m['cond'].min():.2f}, {m['cond'].max():.2f}], lab-form det in "
-          f"[{m['det_lab'].min():.3f}, {m['det_lab'].max():.3f}], min output-twist angle "
-          f"{np.rad2deg(m['min_twist_angle']).min():.1f} deg")
-    print(f"{'case':<16}{'step':>8}{'sim s / wall s':>16}{'loop gap m':>13}"
-          f"{'|FK-pose|':>12}{'X,Z err m':>11}{'F end N':>9}")
-    for label, params in (("robot + leg", LegParams()), ("robot + impaired", LegParams(impaired=True)),
-                          ("bare robot", None)):
+    print(
+        "knee-extension path (2152 samples): det(J_x) in "
+        f"[{m['det'].min():.4f}, {m['det'].max():.4f}] (lab threshold 0.015), "
+        f"cond(J_x) in [{m['cond'].min():.2f}, {m['cond'].max():.2f}], lab-form det in "
+        f"[{m['det_lab'].min():.3f}, {m['det_lab'].max():.3f}], min output-twist angle "
+        f"{np.rad2deg(m['min_twist_angle']).min():.1f} deg"
+    )
+    print(
+        f"{'case':<16}{'step':>8}{'sim s / wall s':>16}{'loop gap m':>13}"
+        f"{'|FK-pose|':>12}{'X,Z err m':>11}{'F end N':>9}"
+    )
+    for label, params in (
+        ("robot + leg", LegParams()),
+        ("robot + impaired", LegParams(impaired=True)),
+        ("bare robot", None),
+    ):
         for dt in (0.001, 0.002, 0.005, 0.01):
             try:
                 rtf, gap, fk, track, force = Run(dt, params)
-                print(f"{label:<16}{dt * 1e3:>6.0f}ms{rtf:>16.1f}{gap:>13.2e}{fk:>12.2e}"
-                      f"{track:>11.2e}{force:>9.2f}")
+                print(
+                    f"{label:<16}{dt * 1e3:>6.0f}ms{rtf:>16.1f}{gap:>13.2e}{fk:>12.2e}"
+                    f"{track:>11.2e}{force:>9.2f}"
+                )
             except RuntimeError as e:  # a step at which the leg's explicit bushing diverges
                 print(f"{label:<16}{dt * 1e3:>6.0f}ms  failed: {str(e)[:60]}")
 

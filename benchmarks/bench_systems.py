@@ -60,8 +60,10 @@ def _per_step(system_factory, inputs, seconds=200.0, repeats=3):
 
 def _line(name, value_us, target_us):
     ok = "meets" if value_us <= target_us else "MISSES"
-    print(f"  {name:<52s} {value_us:9.2f} us   target <= {target_us:g} us   {ok} "
-          f"(ratio {value_us / target_us:.2f})")
+    print(
+        f"  {name:<52s} {value_us:9.2f} us   target <= {target_us:g} us   {ok} "
+        f"(ratio {value_us / target_us:.2f})"
+    )
 
 
 def main():
@@ -113,8 +115,10 @@ def main():
         for _ in range(steps):
             y, yd = mp.step(y, yd)
         mp_t = (time.perf_counter() - start) / steps
-        print(f"  movement_primitives DMP.step, 1000 weights, 4 DOF         {mp_t * 1e6:9.2f} us"
-              f"   (ReversibleDmp: {mp_t / dmp:.1f}x faster)")
+        print(
+            f"  movement_primitives DMP.step, 1000 weights, 4 DOF         {mp_t * 1e6:9.2f} us"
+            f"   (ReversibleDmp: {mp_t / dmp:.1f}x faster)"
+        )
 
 
 if __name__ == "__main__":

@@ -49,11 +49,24 @@ def _synthetic(args) -> int:
     files = [
         r.save(out / "results.npz"),
         plot_fig6_demonstrations(
-            r.demo_time, r.demo_phase, r.demo_force, gmr, z_lim, out / "fig6_demonstrations.png",
+            r.demo_time,
+            r.demo_phase,
+            r.demo_force,
+            gmr,
+            z_lim,
+            out / "fig6_demonstrations.png",
             alpha_x=scenario.rdmp.alpha_x,
         ),
         plot_fig7_stage3(
-            r.time, r.force, r.mu, r.sigma, r.z, z_lim, r.phase, r.nu, out / "fig7_stage3.png",
+            r.time,
+            r.force,
+            r.mu,
+            r.sigma,
+            r.z,
+            z_lim,
+            r.phase,
+            r.nu,
+            out / "fig7_stage3.png",
             one_sided=scenario.gate.one_sided,
         ),
         plot_fig8_stage3_motion(r.time, r.nu, out / "fig8_nu.png"),
@@ -61,8 +74,10 @@ def _synthetic(args) -> int:
     falls, rises = TransitionTimes(r.time, r.nu)
     print("rehab_drake: reversible DMP + GMR z-score gate + synthetic impaired limb (no robot)")
     print(f"  simulated {scenario.duration:.1f} s in {wall:.2f} s wall")
-    print(f"  band exceedances: {CountExceedances(r.z, z_lim, scenario.gate.one_sided)}, "
-          f"reversals: {CountReversals(r.nu)}, peak z: {r.z.max():.1f} (z_lim {z_lim:g})")
+    print(
+        f"  band exceedances: {CountExceedances(r.z, z_lim, scenario.gate.one_sided)}, "
+        f"reversals: {CountReversals(r.nu)}, peak z: {r.z.max():.1f} (z_lim {z_lim:g})"
+    )
     if falls and rises:
         print(f"  nu 1 -> -1 in {max(falls):.2f} s, -1 -> 1 in {min(rises):.2f} s")
     print(f"  lowest phase reached: {r.phase.min():.3f} (the exercise ends at {r.meta['x_f']:.4f})")

@@ -50,9 +50,7 @@ def _mirror_type(t):
 def _to_mirror(value, t):
     if dc.is_dataclass(t) and value is not None:
         mirror = _mirror(t)
-        return mirror(
-            **{f.name: _to_mirror(getattr(value, f.name), f.type) for f in dc.fields(t) if f.init}
-        )
+        return mirror(**{f.name: _to_mirror(getattr(value, f.name), f.type) for f in dc.fields(t) if f.init})
     origin = typing.get_origin(t)
     args = typing.get_args(t)
     if origin in _UNIONS and value is not None:
@@ -69,13 +67,7 @@ def _to_mirror(value, t):
 
 def _from_mirror(value, t):
     if dc.is_dataclass(t) and value is not None:
-        return t(
-            **{
-                f.name: _from_mirror(getattr(value, f.name), f.type)
-                for f in dc.fields(t)
-                if f.init
-            }
-        )
+        return t(**{f.name: _from_mirror(getattr(value, f.name), f.type) for f in dc.fields(t) if f.init})
     origin = typing.get_origin(t)
     args = typing.get_args(t)
     if origin in _UNIONS and value is not None:
@@ -109,7 +101,5 @@ def LoadConfig(schema, filename=None, data: str | None = None, child_name=None, 
     result = _to_mirror(schema() if defaults is None else defaults, schema)
     for kind, source in (("filename", filename), ("data", data)):
         if source is not None:
-            result = yaml_load_typed(
-                schema=mirror, child_name=child_name, defaults=result, **{kind: source}
-            )
+            result = yaml_load_typed(schema=mirror, child_name=child_name, defaults=result, **{kind: source})
     return _from_mirror(result, schema)

@@ -55,8 +55,7 @@ class KneeExtensionPathParams:
             raise ValueError(f"hold must be >= 0 and ramp > 0 s, got {self.hold}, {self.ramp}")
         if not self.duration > 2 * (self.hold + self.ramp):
             raise ValueError(
-                f"duration must exceed 2 (hold + ramp) = {2 * (self.hold + self.ramp)} s, "
-                f"got {self.duration}"
+                f"duration must exceed 2 (hold + ramp) = {2 * (self.hold + self.ramp)} s, got {self.duration}"
             )
 
 

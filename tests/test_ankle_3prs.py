@@ -37,14 +37,16 @@ RNG = np.random.default_rng(3)
 
 
 def _random_poses(n):
-    return np.column_stack([
-        RNG.uniform(0.26, 0.40, n), RNG.uniform(-0.3, 0.3, n), RNG.uniform(-0.45, 0.4, n)])
+    return np.column_stack(
+        [RNG.uniform(0.26, 0.40, n), RNG.uniform(-0.3, 0.3, n), RNG.uniform(-0.45, 0.4, n)]
+    )
 
 
 def _robot_plant(time_step=0.005):
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlant(
-        MultibodyPlantConfig(time_step=time_step, discrete_contact_approximation="sap"), builder)
+        MultibodyPlantConfig(time_step=time_step, discrete_contact_approximation="sap"), builder
+    )
     robot = AddRobot(plant, "ankle_3prs")
     plant.Finalize()
     diagram = builder.Build()
@@ -65,8 +67,7 @@ def test_loads_with_three_actuators_and_mobility_three():
     diagram, plant, robot = _robot_plant()
     assert plant.num_velocities(robot) == 9  # paper's q1..q9
     assert plant.num_constraints() == 2  # ball constraints at P2, P3 (6 equations)
-    names = sorted(plant.get_joint_actuator(i).joint().name()
-                   for i in plant.GetJointActuatorIndices(robot))
+    names = sorted(plant.get_joint_actuator(i).joint().name() for i in plant.GetJointActuatorIndices(robot))
     assert names == sorted(PRISMATIC_JOINTS)
     for i in plant.GetJointActuatorIndices(robot):
         act = plant.get_joint_actuator(i)
@@ -83,11 +84,21 @@ def test_loads_with_three_actuators_and_mobility_three():
     for n in (1, 2):
         bar = plant.GetBodyByName(BAR_BODIES[n], robot)
         Ja = plant.CalcJacobianTranslationalVelocity(
-            context, JacobianWrtVariable.kV, bar.body_frame(),
-            np.array([0, 0, KIN.geometry.bar_length]), plant.world_frame(), plant.world_frame())
+            context,
+            JacobianWrtVariable.kV,
+            bar.body_frame(),
+            np.array([0, 0, KIN.geometry.bar_length]),
+            plant.world_frame(),
+            plant.world_frame(),
+        )
         Jb = plant.CalcJacobianTranslationalVelocity(
-            context, JacobianWrtVariable.kV, platform.body_frame(), KIN.r_P[n],
-            plant.world_frame(), plant.world_frame())
+            context,
+            JacobianWrtVariable.kV,
+            platform.body_frame(),
+            KIN.r_P[n],
+            plant.world_frame(),
+            plant.world_frame(),
+        )
         rows.append(Ja - Jb)
     G = np.vstack(rows)
     sv = np.linalg.svd(G, compute_uv=False)
@@ -132,11 +143,11 @@ def test_jacobian_against_finite_differences():
     worst = 0.0
     for pose in _random_poses(10):
         J = KIN.jacobian(pose)
-        fd = np.column_stack([(KIN.inverse(pose + eps * e) - KIN.inverse(pose - eps * e))
-                              / (2 * eps) for e in np.eye(3)])
+        fd = np.column_stack(
+            [(KIN.inverse(pose + eps * e) - KIN.inverse(pose - eps * e)) / (2 * eps) for e in np.eye(3)]
+        )
         worst = max(worst, np.max(np.abs(fd - J.inverse_velocity_map)))
-        np.testing.assert_allclose(J.forward_velocity_map @ J.inverse_velocity_map, np.eye(3),
-                                   atol=1e-10)
+        np.testing.assert_allclose(J.forward_velocity_map @ J.inverse_velocity_map, np.eye(3), atol=1e-10)
         # J_m against finite differences of the platform's position and rotation.
         for k, e in enumerate(np.eye(3)):
             p1, R1 = KIN.platform_transform(pose + eps * e)
@@ -147,20 +158,22 @@ def test_jacobian_against_finite_differences():
             np.testing.assert_allclose(J.J_m[:, k], np.concatenate([v, w]), atol=1e-7)
         # Eq. 3: J_x twist = J_q qdot for any task velocity.
         xdot = RNG.normal(size=3)
-        np.testing.assert_allclose(J.J_x @ J.J_m @ xdot,
-                                   J.J_q @ (J.inverse_velocity_map @ xdot), atol=1e-12)
+        np.testing.assert_allclose(J.J_x @ J.J_m @ xdot, J.J_q @ (J.inverse_velocity_map @ xdot), atol=1e-12)
         assert J.J_x.shape == (3, 6) and J.J_q.shape == (3, 3) and J.J_m.shape == (6, 3)
         assert np.count_nonzero(J.J_q - np.diag(np.diag(J.J_q))) == 0
         assert J.condition_number < 50
     assert worst < 1e-8
 
 
-@pytest.mark.parametrize("pose, leg, what", [
-    ([0.70, 0.0, 0.0], "leg 1", "stroke"),
-    ([0.15, 0.0, 0.0], "leg 1", "stroke"),
-    ([0.30, 0.0, -1.2], "leg 1", "bar"),
-    ([0.30, 1.3, 0.0], "leg 2", "bar"),
-])
+@pytest.mark.parametrize(
+    "pose, leg, what",
+    [
+        ([0.70, 0.0, 0.0], "leg 1", "stroke"),
+        ([0.15, 0.0, 0.0], "leg 1", "stroke"),
+        ([0.30, 0.0, -1.2], "leg 1", "bar"),
+        ([0.30, 1.3, 0.0], "leg 2", "bar"),
+    ],
+)
 def test_unreachable_pose_names_the_leg(pose, leg, what):
     with pytest.raises(ValueError, match=leg) as err:
         KIN.inverse(pose)
@@ -198,8 +211,7 @@ def test_plant_pose_equals_fk_and_ik_of_it_returns_joints():
     sim = Simulator(parts.diagram)
     sim.AdvanceTo(1.5)
     pc = parts.plant.GetMyContextFromRoot(sim.get_context())
-    q = np.array([parts.plant.GetJointByName(n, parts.robot).get_translation(pc)
-                  for n in PRISMATIC_JOINTS])
+    q = np.array([parts.plant.GetJointByName(n, parts.robot).get_translation(pc) for n in PRISMATIC_JOINTS])
     pose_plant, _ = PlatformPoseFromPlant(parts.plant, pc, parts.robot)
     assert np.max(np.abs(pose_plant - KIN.home_pose)) > 0.01  # it has moved
     np.testing.assert_allclose(KIN.forward(q, pose_guess=pose_plant), pose_plant, atol=1e-6)
@@ -211,8 +223,9 @@ def test_loop_closure_gap_under_pd_at_the_100hz_experiment_step(time_step, injur
     # The 100 Hz experiments of paper 001 run the plant at DEFAULT_TIME_STEP (2 ms), which
     # holds the gap with the injured foot pushed past its range; a healthy foot allows 5 ms.
     # 10 s through the workspace (heave, pitch and roll); the benchmark measures 1-10 ms.
-    parts = MakeAnkle3PrsTrackingDiagram(time_step=time_step, duration=10.0,
-                                         foot_params=FootParams(injured=injured))
+    parts = MakeAnkle3PrsTrackingDiagram(
+        time_step=time_step, duration=10.0, foot_params=FootParams(injured=injured)
+    )
     sim = Simulator(parts.diagram)
     plant, robot = parts.plant, parts.robot
     gaps, errors = [], []
@@ -220,8 +233,7 @@ def test_loop_closure_gap_under_pd_at_the_100hz_experiment_step(time_step, injur
     def monitor(context):
         pc = plant.GetMyContextFromRoot(context)
         gaps.append(LoopClosureGap(plant, pc, robot))
-        q = np.array([plant.GetJointByName(n, robot).get_translation(pc)
-                      for n in PRISMATIC_JOINTS])
+        q = np.array([plant.GetJointByName(n, robot).get_translation(pc) for n in PRISMATIC_JOINTS])
         errors.append(np.max(np.abs(q - parts.trajectory.value(context.get_time()).ravel())))
 
     sim.set_monitor(monitor)

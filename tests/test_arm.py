@@ -58,11 +58,7 @@ def test_params_validate(cls, kwargs, field):
 
 def test_paper_003_defaults():
     p = HumanPathForceParams()
-    assert (
-        p.amplitude == 0.10
-        and p.omega == pytest.approx(2 * math.pi)
-        and p.period == pytest.approx(1.0)
-    )
+    assert p.amplitude == 0.10 and p.omega == pytest.approx(2 * math.pi) and p.period == pytest.approx(1.0)
     X0, V0 = p.path(0.0)
     np.testing.assert_allclose(X0, [0, 0], atol=1e-15)  # eq. 25 starts at the origin
     np.testing.assert_allclose(V0, [0, 0.1 * 2 * math.pi])
@@ -131,9 +127,7 @@ def test_eq12_disturbance_as_printed_and_periodic():
     xd = np.array([0.08, -0.02, 0.2, 0.4])
     desired.get_mutable_source_value(desired.GetMyMutableContextFromRoot(context)).set_value(xd)
     f = _eval(dist_sys, context)
-    expected = [20.0, 40.0] * (np.array([0.1, -0.05]) - xd[:2]) + [2.0, 4.0] * (
-        np.array([0.3, 0.1]) - xd[2:]
-    )
+    expected = [20.0, 40.0] * (np.array([0.1, -0.05]) - xd[:2]) + [2.0, 4.0] * (np.array([0.3, 0.1]) - xd[2:])
     np.testing.assert_allclose(f, expected, rtol=1e-12, atol=1e-14)
     # pushes away from the robot's reference (velocity equal): the sign as printed
     desired.get_mutable_source_value(desired.GetMyMutableContextFromRoot(context)).set_value(
@@ -159,9 +153,7 @@ def test_spatial_force_output_applies_the_force_at_the_grip():
     plant.SetPositions(plant.GetMyContextFromRoot(context), [0.05, 0.05])
     context.SetTime(0.25)
     f = _eval(human_sys, context)
-    applied = human_sys.GetOutputPort("spatial_forces").Eval(
-        human_sys.GetMyContextFromRoot(context)
-    )
+    applied = human_sys.GetOutputPort("spatial_forces").Eval(human_sys.GetMyContextFromRoot(context))
     assert len(applied) == 1
     assert applied[0].body_index == plant.GetBodyByName("handle", model).index()
     np.testing.assert_allclose(applied[0].F_Bq_W.translational(), [f[0], f[1], 0.0])
@@ -201,9 +193,7 @@ def _ets_intent(params):
 
 
 def test_user_intent_force_profile():
-    params = UserIntentParams(
-        stiffness=100.0, damping=0.0, max_force=10.0, ramp_time=0.5, start_time=0.2
-    )
+    params = UserIntentParams(stiffness=100.0, damping=0.0, max_force=10.0, ramp_time=0.5, start_time=0.2)
     diagram, context, intent, p_WH = _ets_intent(params)
     d = np.asarray(params.p_WTarget) - p_WH
     context.SetTime(0.1)
@@ -218,14 +208,10 @@ def test_user_intent_force_profile():
         assert np.linalg.norm(f) == pytest.approx(10.0, rel=1e-12)  # saturated
     np.testing.assert_allclose(f / np.linalg.norm(f), d / np.linalg.norm(d), atol=1e-12)
     # unsaturated near the target: K (p_target - p)
-    near = UserIntentParams(
-        p_WTarget=tuple(p_WH + [0.02, -0.01, 0.03]), damping=0.0, start_time=0.0
-    )
+    near = UserIntentParams(p_WTarget=tuple(p_WH + [0.02, -0.01, 0.03]), damping=0.0, start_time=0.0)
     diagram, context, intent, _ = _ets_intent(near)
     context.SetTime(5.0)
-    np.testing.assert_allclose(
-        _eval(intent, context), 100.0 * np.array([0.02, -0.01, 0.03]), atol=1e-9
-    )
+    np.testing.assert_allclose(_eval(intent, context), 100.0 * np.array([0.02, -0.01, 0.03]), atol=1e-9)
 
 
 def test_elastic_band_requires_unfinalized_plant():

@@ -50,9 +50,15 @@ def test_loads_with_mobility_7_actuators_and_sensor_weld(plant_kin):
         assert actuator.effort_limit() == make_sdf.EFFORT_LIMIT[i]
         assert actuator.has_controller()
         assert actuator.default_gear_ratio() == make_sdf.GEAR_RATIO[i]
-    assert [
-        a.effort_limit() for a in map(plant.get_joint_actuator, plant.GetJointActuatorIndices())
-    ] == [54.0, 54.0, 11.0, 28.0, 11.0, 11.0, 11.0]
+    assert [a.effort_limit() for a in map(plant.get_joint_actuator, plant.GetJointActuatorIndices())] == [
+        54.0,
+        54.0,
+        11.0,
+        28.0,
+        11.0,
+        11.0,
+        11.0,
+    ]
     weld = plant.GetJointByName("ft_sensor_weld")
     assert isinstance(weld, WeldJoint)
     assert weld.parent_body().name() == "link_7" and weld.child_body().name() == "ft_sensor"
@@ -78,9 +84,7 @@ def test_plant_fk_equals_dh_fk_at_random_configurations(plant_kin):
         for i, T in enumerate(frames, start=1):
             X = plant.GetFrameByName(f"link_{i}").CalcPose(context, kin.base_frame)
             worst = max(worst, np.abs(X.GetAsMatrix4() - T).max())
-        worst = max(
-            worst, np.abs(kin.handle_pose(q).GetAsMatrix4() - make_sdf.DhHandlePose(q)).max()
-        )
+        worst = max(worst, np.abs(kin.handle_pose(q).GetAsMatrix4() - make_sdf.DhHandlePose(q)).max())
     assert worst < 1e-9
 
 
@@ -95,9 +99,7 @@ def test_dh_transform_is_craig_modified_convention():
     Rz[0:2, 0:2] = [[math.cos(theta), -math.sin(theta)], [math.sin(theta), math.cos(theta)]]
     Tz = np.eye(4)
     Tz[2, 3] = d
-    np.testing.assert_allclose(
-        make_sdf.DhLinkTransform(alpha, a, theta, d), Rx @ Tx @ Rz @ Tz, atol=1e-15
-    )
+    np.testing.assert_allclose(make_sdf.DhLinkTransform(alpha, a, theta, d), Rx @ Tx @ Rz @ Tz, atol=1e-15)
 
 
 def test_joint_sign_conventions(plant_kin):
@@ -199,9 +201,7 @@ def test_singular_and_unreachable_requests_raise(plant_kin):
 
 def _tracking_run(duration_scale=1.0, time_step=1e-3):
     builder = DiagramBuilder()
-    plant, _, model = AddEtsMarseWithBand(
-        builder, time_step, ElasticBandParams(), arm_visuals=False
-    )
+    plant, _, model = AddEtsMarseWithBand(builder, time_step, ElasticBandParams(), arm_visuals=False)
     kin = EtsMarseKinematics(plant, model)
     traj = MakeSquareJointTrajectory(
         kin, segment_time=2.0 * duration_scale, approach_time=1.5 * duration_scale, hold_time=0.3
@@ -247,9 +247,7 @@ def test_sensor_reads_the_band_force_with_robot_held_still():
     hold = builder.AddSystem(ConstantVectorSource(np.concatenate([q_hold, np.zeros(7)])))
     builder.Connect(hold.get_output_port(), plant.get_desired_state_input_port(model))
     weld = plant.GetJointByName("ft_sensor_weld")
-    sensor = builder.AddSystem(
-        ForceTorqueSensor(plant, weld, ForceTorqueSensorParams(time_step=1e-3))
-    )
+    sensor = builder.AddSystem(ForceTorqueSensor(plant, weld, ForceTorqueSensorParams(time_step=1e-3)))
     builder.Connect(plant.get_reaction_forces_output_port(), sensor.get_input_port())
     plant.SetDefaultPositions(model, q_hold)
     diagram = builder.Build()
@@ -280,6 +278,4 @@ def test_sensor_reads_the_band_force_with_robot_held_still():
 
 def test_showcase_recording_is_standalone_html_with_animation(tmp_path):
     path = RecordShowcase("ets_marse", tmp_path / "ets_marse.html", duration=0.5)
-    assert_standalone_recording(
-        path.read_text(encoding="utf-8"), ["/ets_marse/link_7", "/ets_marse/handle"]
-    )
+    assert_standalone_recording(path.read_text(encoding="utf-8"), ["/ets_marse/link_7", "/ets_marse/handle"])

@@ -58,8 +58,7 @@ def test_healthy_curves_match_table1_ranges_and_maxima():
     assert np.all(np.diff(tau) < 0)
     assert np.max(np.abs(tau)) <= TABLE1_MAX_MOMENT["plantarflexion"] + 1e-9
     # Slope at a point against finite differences.
-    assert float(df.slope(0.2)) == pytest.approx(float((df(0.2 + 1e-6) - df(0.2 - 1e-6)) / 2e-6),
-                                                 rel=1e-6)
+    assert float(df.slope(0.2)) == pytest.approx(float((df(0.2 + 1e-6) - df(0.2 - 1e-6)) / 2e-6), rel=1e-6)
 
 
 def test_injured_ankle_rises_steeply_beyond_reduced_range():
@@ -68,8 +67,10 @@ def test_injured_ankle_rises_steeply_beyond_reduced_range():
     assert ri["inversion"] == pytest.approx(0.5 * rh["inversion"])
     h_df, h_inv = AnkleMomentCurves(healthy)
     i_df, i_inv = AnkleMomentCurves(injured)
-    for h, i, lim, M in ((h_inv, i_inv, ri["inversion"], TABLE1_MAX_MOMENT["inversion"]),
-                         (h_df, i_df, ri["dorsiflexion"], TABLE1_MAX_MOMENT["dorsiflexion"])):
+    for h, i, lim, M in (
+        (h_inv, i_inv, ri["inversion"], TABLE1_MAX_MOMENT["inversion"]),
+        (h_df, i_df, ri["dorsiflexion"], TABLE1_MAX_MOMENT["dorsiflexion"]),
+    ):
         assert float(i(lim)) == pytest.approx(-M)
         beyond = lim + math.radians(5.0)
         assert abs(float(i(beyond))) > 2.0 * M  # steep beyond the reduced range
@@ -84,13 +85,17 @@ def test_injured_ankle_rises_steeply_beyond_reduced_range():
 def _foot_on_robot(params, time_step=0.005, trajectory=None):
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlant(
-        MultibodyPlantConfig(time_step=time_step, discrete_contact_approximation="sap"), builder)
+        MultibodyPlantConfig(time_step=time_step, discrete_contact_approximation="sap"), builder
+    )
     robot = AddRobot(plant, "ankle_3prs")
     foot = AddFoot(plant, robot, params)
     plant.Finalize()
     torque = AddPassiveAnkleTorque(builder, plant, foot)
-    sensor = builder.AddSystem(ForceTorqueSensor(
-        plant, plant.GetJointByName(SENSOR_WELD, robot), ForceTorqueSensorParams(time_step=0.01)))
+    sensor = builder.AddSystem(
+        ForceTorqueSensor(
+            plant, plant.GetJointByName(SENSOR_WELD, robot), ForceTorqueSensorParams(time_step=0.01)
+        )
+    )
     builder.Connect(plant.get_reaction_forces_output_port(), sensor.get_input_port(0))
     if trajectory is None:
         src = builder.AddSystem(ConstantVectorSource(np.zeros(6)))
@@ -110,12 +115,12 @@ def test_sensor_reads_the_foot_share_of_weight_when_still():
     boot = plant.GetBodyByName("boot", robot)
     M = boot.default_spatial_inertia()
     seat = plant.GetFrameByName("foot_seat", robot).GetFixedPoseInBodyFrame().translation()
-    expected = ExpectedSensorWrench(params, M.get_mass(), M.get_com(), seat[2],
-                                    g=-plant.gravity_field().gravity_vector()[2])
+    expected = ExpectedSensorWrench(
+        params, M.get_mass(), M.get_com(), seat[2], g=-plant.gravity_field().gravity_vector()[2]
+    )
     # Hand computation: boot + foot + (1 - share) shank weight, and the foot's and boot's
     # centres of mass ahead of the weld give the moment about x.
-    assert expected[5] == pytest.approx(
-        -9.81 * (M.get_mass() + params.foot_mass + 0.5 * params.shank_mass))
+    assert expected[5] == pytest.approx(-9.81 * (M.get_mass() + params.foot_mass + 0.5 * params.shank_mass))
     assert w[5] == pytest.approx(expected[5], rel=0.01)
     assert w[0] == pytest.approx(expected[0], rel=0.01)
     assert np.max(np.abs(w[[1, 2, 3, 4]])) < 0.01 * abs(expected[5])
@@ -150,12 +155,12 @@ def test_injured_ankle_moment_rises_past_its_range_in_the_plant():
     t = np.array([0.0, 1.5, 2.5])
     poses = np.array([KIN.home_pose, [0.30, 0.0, 0.30], [0.30, 0.0, 0.30]])
     q = KIN.inverse(poses)
-    traj = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
-        t, q.T, np.zeros(3), np.zeros(3))
+    traj = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(t, q.T, np.zeros(3), np.zeros(3))
     moments = {}
     for injured in (False, True):
         diagram, plant, robot, foot, torque, sensor = _foot_on_robot(
-            FootParams(injured=injured), trajectory=traj)
+            FootParams(injured=injured), trajectory=traj
+        )
         sim = Simulator(diagram)
         sim.AdvanceTo(2.5)
         ctx = sim.get_context()

@@ -101,10 +101,16 @@ def test_scalar_conversion_gives_derivatives():
     assert rf.ToSymbolic() is not None
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    (dict(l_eq_x=0.0), "l_eq_x"), (dict(l_eq_y=-1.0), "l_eq_y"), (dict(l_eq_z=np.nan), "l_eq_z"),
-    (dict(time_step=0.0), "time_step"), (dict(tare=True, tare_samples=0), "tare_samples"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(l_eq_x=0.0), "l_eq_x"),
+        (dict(l_eq_y=-1.0), "l_eq_y"),
+        (dict(l_eq_z=np.nan), "l_eq_z"),
+        (dict(time_step=0.0), "time_step"),
+        (dict(tare=True, tare_samples=0), "tare_samples"),
+    ],
+)
 def test_representative_force_rejects_bad_parameters(kwargs, match):
     args = dict(l_eq_x=0.25, l_eq_y=0.1, l_eq_z=0.4)
     args.update(kwargs)
@@ -204,11 +210,17 @@ def test_sensor_filter_is_first_order():
     assert 0.55 < fz / -10.0 < 0.72
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    (dict(time_step=0.2), "time_step"), (dict(noise_std=(1.0,) * 5), "noise_std"),
-    (dict(noise_std=(-1.0,) * 6), "noise_std"), (dict(cutoff_hz=60.0), "Nyquist"),
-    (dict(tare_samples=0), "tare_samples"), (dict(tare_start=-1.0), "tare_start"),
-])
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        (dict(time_step=0.2), "time_step"),
+        (dict(noise_std=(1.0,) * 5), "noise_std"),
+        (dict(noise_std=(-1.0,) * 6), "noise_std"),
+        (dict(cutoff_hz=60.0), "Nyquist"),
+        (dict(tare_samples=0), "tare_samples"),
+        (dict(tare_start=-1.0), "tare_start"),
+    ],
+)
 def test_sensor_params_reject_bad_values(kwargs, match):
     with pytest.raises(ValueError, match=match):
         ForceTorqueSensorParams(**kwargs)

@@ -50,9 +50,7 @@ def _run_gate(gmr, phase, force_times, force_values, duration, params=P):
     sim = Simulator(diagram)
     sim.AdvanceTo(duration)
     ctx = sim.get_context()
-    return {k: v.FindLog(ctx).data() for k, v in logs.items()}, logs["z_score"].FindLog(
-        ctx
-    ).sample_times()
+    return {k: v.FindLog(ctx).data() for k, v in logs.items()}, logs["z_score"].FindLog(ctx).sample_times()
 
 
 def _force_profile(gmr, phase, z_of_t, times):
@@ -167,8 +165,17 @@ def test_ports(gmr):
 
 @pytest.mark.parametrize(
     "field, value",
-    [("z_lim", 0.0), ("c1", -0.05), ("c3", np.nan), ("nu0", 1.5), ("time_step", 0.0),
-     ("fault_excess", -1.0), ("sigma_floor", 0.0), ("max_nu_step", 0.0), ("max_nu_step", 3.0)],
+    [
+        ("z_lim", 0.0),
+        ("c1", -0.05),
+        ("c3", np.nan),
+        ("nu0", 1.5),
+        ("time_step", 0.0),
+        ("fault_excess", -1.0),
+        ("sigma_floor", 0.0),
+        ("max_nu_step", 0.0),
+        ("max_nu_step", 3.0),
+    ],
 )
 def test_params_reject_bad_values(field, value):
     with pytest.raises(ValueError, match=field):

@@ -69,9 +69,7 @@ def _circle_run(duration, omega=2 * math.pi, human_speed_ratio=1.0):
     traj = CircleTrajectory(omega=omega, duration=duration)
     source = builder.AddSystem(TrajectorySource(traj, 1))
     builder.Connect(source.get_output_port(), plant.get_desired_state_input_port(model))
-    _, dist = AddHmanUser(
-        builder, plant, model, HumanPathForceParams(omega=omega * human_speed_ratio)
-    )
+    _, dist = AddHmanUser(builder, plant, model, HumanPathForceParams(omega=omega * human_speed_ratio))
     builder.Connect(source.get_output_port(), dist.GetInputPort("desired_state"))
     log = builder.AddSystem(VectorLogSink(4, publish_period=0.005))
     builder.Connect(plant.get_state_output_port(model), log.get_input_port())

@@ -87,8 +87,21 @@ def test_a_shortened_scenario_file_runs_through_the_same_path(tmp_path, capsys):
         "n_demonstrations: 2\nhealthy_check: false\nstage3_duration: 2.0\nn_basis: 400\n"
         "path: {duration: 8.0, hold: 0.5, ramp: 1.0}\n"
     )
-    assert main(["simulate", "knee-self-paced", "--scenario", str(scenario), "--out",
-                 str(tmp_path), "--no-record", "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "knee-self-paced",
+                "--scenario",
+                str(scenario),
+                "--out",
+                str(tmp_path),
+                "--no-record",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     r = Results.load(tmp_path / "knee_self_paced" / "results.npz")
     assert r.demo_force.shape == (2, 801)
     assert r.time[-1] == pytest.approx(2.0, abs=0.011)

@@ -77,9 +77,12 @@ def test_trials_vary_reproducibly_and_impairment_from_the_same_params():
 def _station(leg_params, time_step=0.005, tare=False, pose=LowerLimbPr4Kinematics.HOME):
     builder = DiagramBuilder()
     st = AddLowerLimbPr4Station(
-        builder, time_step=time_step, leg_params=leg_params, pose=pose,
-        sensor_params=ForceTorqueSensorParams(time_step=0.01, tare=tare, tare_samples=5,
-                                              tare_start=0.05))
+        builder,
+        time_step=time_step,
+        leg_params=leg_params,
+        pose=pose,
+        sensor_params=ForceTorqueSensorParams(time_step=0.01, tare=tare, tare_samples=5, tare_start=0.05),
+    )
     return builder, st
 
 
@@ -155,8 +158,14 @@ def _force_along_path(params, time_step=0.005, duration=12.0):
     for t in np.arange(0.5, duration, 0.25):
         sim.AdvanceTo(t)
         w = st.sensor.get_output_port(0).Eval(sctx)
-        rows.append([t, np.linalg.norm([w[3], w[5], w[1] / 0.5, w[2] / 0.5]),
-                     st.leg.knee.get_angle(pctx), LoopClosureGaps(st.plant, pctx, st.robot).max()])
+        rows.append(
+            [
+                t,
+                np.linalg.norm([w[3], w[5], w[1] / 0.5, w[2] / 0.5]),
+                st.leg.knee.get_angle(pctx),
+                LoopClosureGaps(st.plant, pctx, st.robot).max(),
+            ]
+        )
     return np.array(rows)
 
 
@@ -189,7 +198,8 @@ def test_set_tone_changes_the_trial_in_the_context():
     tone = p.trial_tone(3)
     st.passive_torques.SetTone(ctx, tone)
     np.testing.assert_allclose(
-        st.passive_torques.GetTone(st.passive_torques.GetMyContextFromRoot(ctx)), tone.vector())
+        st.passive_torques.GetTone(st.passive_torques.GetMyContextFromRoot(ctx)), tone.vector()
+    )
     pctx = st.plant.GetMyContextFromRoot(ctx)
     assert st.leg.knee.GetDampingVector(pctx)[0] == pytest.approx(tone.damping[1])
     tau = st.passive_torques.get_output_port(0).Eval(st.passive_torques.GetMyContextFromRoot(ctx))
@@ -199,5 +209,4 @@ def test_set_tone_changes_the_trial_in_the_context():
     mask[vi] = False
     assert np.all(tau[mask] == 0)
     q = [j.get_angle(pctx) for j in st.leg.joints]
-    np.testing.assert_allclose(tau[vi], PassiveTorques(tone, q, np.zeros(3)) +
-                               np.asarray(tone.damping) * 0.0)
+    np.testing.assert_allclose(tau[vi], PassiveTorques(tone, q, np.zeros(3)) + np.asarray(tone.damping) * 0.0)

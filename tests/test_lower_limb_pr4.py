@@ -30,7 +30,8 @@ KIN = LowerLimbPr4Kinematics()
 def MakePlant(time_step=0.005):
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlant(
-        MultibodyPlantConfig(time_step=time_step, discrete_contact_approximation="sap"), builder)
+        MultibodyPlantConfig(time_step=time_step, discrete_contact_approximation="sap"), builder
+    )
     robot = AddRobot(plant, "lower_limb_pr4")
     SetLowerLimbPr4DefaultPose(plant, robot, KIN.HOME)
     plant.Finalize()
@@ -55,11 +56,21 @@ def test_loads_with_constraints_and_mobility_four():
     for i in range(3):
         rod = plant.GetBodyByName(f"ups{i + 1}_rod", robot)
         Ja = plant.CalcJacobianTranslationalVelocity(
-            context, JacobianWrtVariable.kV, rod.body_frame(), np.zeros(3),
-            plant.world_frame(), plant.world_frame())
+            context,
+            JacobianWrtVariable.kV,
+            rod.body_frame(),
+            np.zeros(3),
+            plant.world_frame(),
+            plant.world_frame(),
+        )
         Jb = plant.CalcJacobianTranslationalVelocity(
-            context, JacobianWrtVariable.kV, platform.body_frame(), KIN.geometry.p_PM[i],
-            plant.world_frame(), plant.world_frame())
+            context,
+            JacobianWrtVariable.kV,
+            platform.body_frame(),
+            KIN.geometry.p_PM[i],
+            plant.world_frame(),
+            plant.world_frame(),
+        )
         rows.append(Ja - Jb)
     G = np.vstack(rows)
     assert np.linalg.matrix_rank(G, tol=1e-9) == 9
@@ -98,8 +109,14 @@ def test_knee_path_inside_limits_and_away_from_singularities():
 
 def test_ik_fk_round_trip_vectorised_and_warm_start():
     rng = np.random.default_rng(3)
-    poses = np.column_stack([rng.uniform(-0.2, 0.05, 50), rng.uniform(0.8, 0.95, 50),
-                             rng.uniform(-0.2, 0.2, 50), rng.uniform(-0.3, 0.3, 50)])
+    poses = np.column_stack(
+        [
+            rng.uniform(-0.2, 0.05, 50),
+            rng.uniform(0.8, 0.95, 50),
+            rng.uniform(-0.2, 0.2, 50),
+            rng.uniform(-0.3, 0.3, 50),
+        ]
+    )
     q = KIN.inverse(poses)
     assert q.shape == (50, 4)
     np.testing.assert_allclose(KIN.forward(q, pose_guess=KIN.HOME), poses, atol=1e-9)
@@ -114,12 +131,15 @@ def test_jacobian_against_finite_differences():
     pose = np.array([-0.05, 0.88, 0.1, -0.2])
     Jx, Jq, J = KIN.jacobian(pose)
     eps = 1e-6
-    dq = np.column_stack([(KIN.inverse(pose + eps * e) - KIN.inverse(pose - eps * e)) / (2 * eps)
-                          for e in np.eye(4)])
+    dq = np.column_stack(
+        [(KIN.inverse(pose + eps * e) - KIN.inverse(pose - eps * e)) / (2 * eps) for e in np.eye(4)]
+    )
     np.testing.assert_allclose(np.linalg.solve(Jq, Jx), dq, atol=1e-8)
     qdot = np.array([0.01, -0.02, 0.005, 0.015])
     q = KIN.inverse(pose)
-    dX = (KIN.forward(q + eps * qdot, pose_guess=pose) - KIN.forward(q - eps * qdot, pose_guess=pose)) / (2 * eps)
+    dX = (KIN.forward(q + eps * qdot, pose_guess=pose) - KIN.forward(q - eps * qdot, pose_guess=pose)) / (
+        2 * eps
+    )
     np.testing.assert_allclose(J @ qdot, dX, atol=1e-8)
     np.testing.assert_allclose(KIN.pose_rate(pose, qdot), dX, atol=1e-8)
     # Vectorised.
@@ -127,12 +147,15 @@ def test_jacobian_against_finite_differences():
     np.testing.assert_allclose(Jx2[0], Jx)
 
 
-@pytest.mark.parametrize("pose, limb", [
-    ([0.5, 0.9, 0, 0], "UPS limb 2"),
-    ([-0.1, 1.3, 0, 0], "UPS limb 1"),
-    ([0.0, 0.9, 0.9, 0.0], "UPS limb 1"),
-    ([-0.5, 0.7, 0, 0], "limb"),
-])
+@pytest.mark.parametrize(
+    "pose, limb",
+    [
+        ([0.5, 0.9, 0, 0], "UPS limb 2"),
+        ([-0.1, 1.3, 0, 0], "UPS limb 1"),
+        ([0.0, 0.9, 0.9, 0.0], "UPS limb 1"),
+        ([-0.5, 0.7, 0, 0], "limb"),
+    ],
+)
 def test_unreachable_poses_raise_naming_the_limb(pose, limb):
     with pytest.raises(ValueError, match=limb):
         KIN.inverse(np.array(pose))
@@ -217,8 +240,7 @@ def test_loop_closure_over_10_s_through_the_workspace_with_the_leg():
     builder = DiagramBuilder()
     station = AddLowerLimbPr4Station(builder, time_step=time_step, leg_params=LegParams())
     source = builder.AddSystem(TrajectorySource(traj, output_derivative_order=1))
-    builder.Connect(source.get_output_port(),
-                    station.plant.get_desired_state_input_port(station.robot))
+    builder.Connect(source.get_output_port(), station.plant.get_desired_state_input_port(station.robot))
     simulator = Simulator(builder.Build())
     plant, robot = station.plant, station.robot
     context = plant.GetMyContextFromRoot(simulator.get_mutable_context())

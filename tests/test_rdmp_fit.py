@@ -43,8 +43,12 @@ def test_the_papers_literal_width_fails_and_the_lab_rule_does_not(knee_joints):
     alpha, n = 2.0, 1000
     c = np.exp(-alpha * np.linspace(0, 1, n))
     literal = RdmpModel(
-        centers=c, sigmas=np.full(n, 1 / np.sqrt(2 * 0.75)), weights=np.zeros((n, 4)),
-        alpha_x=alpha, duration=21.51, y0=q[0],
+        centers=c,
+        sigmas=np.full(n, 1 / np.sqrt(2 * 0.75)),
+        weights=np.zeros((n, 4)),
+        alpha_x=alpha,
+        duration=21.51,
+        y0=q[0],
     )
     x = np.exp(-alpha * t / 21.51)
     phi = np.exp(-0.5 * ((x[:, None] - c) / literal.sigmas) ** 2)

@@ -61,7 +61,7 @@ def MeasureKneeSelfPaced(r) -> KneeSelfPacedMetrics:
     limit = float(r.meta["knee_limit_deg"])
     dphase = np.diff(r.phase)
     back = np.flatnonzero(dphase > 0)
-    went_back = bool(back.size and np.any(dphase[back[0]:] < 0))
+    went_back = bool(back.size and np.any(dphase[back[0] :] < 0))
     has_check = "check_z" in r
     return KneeSelfPacedMetrics(
         tracking_rms=tuple(np.sqrt(np.mean(err**2, axis=(0, 1)))),
@@ -94,7 +94,15 @@ def WriteKneeSelfPacedFigures(r, gmr, out) -> list:
             r.demo_time, r.demo_phase[0], r.demo_force, gmr, z_lim, out / "fig6_demonstrations.png"
         ),
         plot_fig7_stage3(
-            r.time, r.force, r.mu, r.sigma, r.z, z_lim, r.phase, r.nu, out / "fig7_stage3_force.png",
+            r.time,
+            r.force,
+            r.mu,
+            r.sigma,
+            r.z,
+            z_lim,
+            r.phase,
+            r.nu,
+            out / "fig7_stage3_force.png",
             one_sided=bool(r.meta["one_sided"]),
         ),
         plot_fig8_stage3_motion(
@@ -115,8 +123,9 @@ def FormatKneeSelfPacedSummary(r, m: KneeSelfPacedMetrics, files) -> str:
     ]
     if "wall_check" in meta:
         stages.append(("check", "healthy run through the gate", demo_s, meta["wall_check"]))
-    stages.append(("stage 3", "impaired leg, gate closing the loop", meta["stage3_duration"],
-                   meta["wall_stage3"]))
+    stages.append(
+        ("stage 3", "impaired leg, gate closing the loop", meta["stage3_duration"], meta["wall_stage3"])
+    )
     for name, what, sim, wall in stages:
         rate = f"{sim:6.1f} s simulated, {sim / wall:5.1f}x real time" if sim else " " * 37
         lines.append(f"  {name:<8s}{what:<38s}{wall:6.2f} s wall  {rate}")
@@ -126,17 +135,23 @@ def FormatKneeSelfPacedSummary(r, m: KneeSelfPacedMetrics, files) -> str:
         f"{1e3 * m.tracking_max[1]:.2f} mm"
     )
     if np.isfinite(m.check_max_abs_z):
-        lines.append(f"  healthy check: max |z| {m.check_max_abs_z:.2f} (z_lim {meta['z_lim']:g}), "
-                     f"{m.check_reversals} reversals")
+        lines.append(
+            f"  healthy check: max |z| {m.check_max_abs_z:.2f} (z_lim {meta['z_lim']:g}), "
+            f"{m.check_reversals} reversals"
+        )
     fall = f"{max(m.fall_times):.2f} s" if m.fall_times else "-"
     rise = f"{min(m.rise_times):.2f} s" if m.rise_times else "-"
-    lines.append(f"  stage 3: {m.attempts} reversals, peak z {m.peak_z:.1f}; nu 1 -> -1 in {fall}, "
-                 f"-1 -> 1 in {rise}")
-    lines.append(f"  knee: limit {m.knee_limit_deg:.1f} deg flexion, least {m.knee_min_deg:.1f} deg "
-                 f"(pushed {m.knee_overshoot_deg:+.1f} deg past it; margin "
-                 f"{meta['knee_margin_deg']:g})")
-    lines.append(f"  loop-closure gap: max {1e6 * m.max_gap:.2f} um; NaN in logs: "
-                 f"{', '.join(m.nan_signals) or 'none'}")
+    lines.append(
+        f"  stage 3: {m.attempts} reversals, peak z {m.peak_z:.1f}; nu 1 -> -1 in {fall}, -1 -> 1 in {rise}"
+    )
+    lines.append(
+        f"  knee: limit {m.knee_limit_deg:.1f} deg flexion, least {m.knee_min_deg:.1f} deg "
+        f"(pushed {m.knee_overshoot_deg:+.1f} deg past it; margin "
+        f"{meta['knee_margin_deg']:g})"
+    )
+    lines.append(
+        f"  loop-closure gap: max {1e6 * m.max_gap:.2f} um; NaN in logs: {', '.join(m.nan_signals) or 'none'}"
+    )
     for f in files:
         lines.append(f"  wrote {f}")
     return "\n".join(lines)

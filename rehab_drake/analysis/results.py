@@ -46,6 +46,4 @@ class Results(dict):
 
     def has_nan(self) -> list:
         """Names of the float arrays holding a NaN or an infinity."""
-        return [
-            k for k, v in self.items() if v.dtype.kind == "f" and not np.all(np.isfinite(v))
-        ]
+        return [k for k, v in self.items() if v.dtype.kind == "f" and not np.all(np.isfinite(v))]

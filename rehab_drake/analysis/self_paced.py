@@ -44,7 +44,11 @@ def plot_fig6_demonstrations(demo_time, demo_phase, demo_force, gmr, z_lim, path
     fig, (ax, bx) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True, height_ratios=[2.2, 1])
     mu, sigma = gmr.predict(demo_phase)
     ax.fill_between(
-        demo_time, mu - z_lim * sigma, mu + z_lim * sigma, color=BAND, alpha=0.45,
+        demo_time,
+        mu - z_lim * sigma,
+        mu + z_lim * sigma,
+        color=BAND,
+        alpha=0.45,
         label=rf"$\mu_F \pm z_{{lim}}\sigma_F$ ($z_{{lim}}$ = {z_lim:g})",
     )
     for i, f in enumerate(np.atleast_2d(demo_force)):
@@ -78,8 +82,9 @@ def plot_fig5_tracking(time, pose_ref, pose_meas, path):
         ax.plot(t, pose_ref[:, i], "k--", lw=1.4, label="reference")
         ax.plot(t, pose_meas[:, i], "C0", lw=1.0, label="measured")
         ax.set_ylabel(f"${name[0]}_{{m}}$ (m)")
-        err = 1e3 * np.abs(pose_meas[:, i] - pose_ref[:, i])
-        ax.set_title(f"{'ab'[i]}) {name}: RMS error {1e3 * np.sqrt(np.mean((pose_meas[:, i] - pose_ref[:, i]) ** 2)):.2f} mm, max {err.max():.2f} mm")
+        err = 1e3 * (pose_meas[:, i] - pose_ref[:, i])
+        rms = np.sqrt(np.mean(err**2))
+        ax.set_title(f"{'ab'[i]}) {name}: RMS error {rms:.2f} mm, max {np.abs(err).max():.2f} mm")
         ax.legend(loc="best", fontsize=8)
     axes[-1].set_xlabel("t (s)")
     fig.tight_layout()

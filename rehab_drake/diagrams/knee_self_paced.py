@@ -98,9 +98,7 @@ class KneeSelfPacedScenario:
     sensor: ForceTorqueSensorParams = ForceTorqueSensorParams(
         tare=True, tare_samples=10, tare_start=0.0, noise_std=tuple(SENSOR_NOISE_STD)
     )
-    pid: JointPidParams = JointPidParams(
-        kp=[1.0e6] * 4, kd=[2.0e4] * 4, ki=[1.0e6] * 4, integral_limit=300.0
-    )
+    pid: JointPidParams = JointPidParams(kp=[1.0e6] * 4, kd=[2.0e4] * 4, ki=[1.0e6] * 4, integral_limit=300.0)
     plant_time_step: float = 0.01
     discrete_contact_approximation: str = "similar"
     stage3_duration: float = 60.0
@@ -153,8 +151,14 @@ class KneeSelfPacedDiagram:
     loggers: dict
 
 
-def MakeKneeSelfPacedDiagram(scenario: KneeSelfPacedScenario, stage: str, rdmp_model,
-                             gmr=None, impaired: typing.Optional[bool] = None, meshcat=None):
+def MakeKneeSelfPacedDiagram(
+    scenario: KneeSelfPacedScenario,
+    stage: str,
+    rdmp_model,
+    gmr=None,
+    impaired: typing.Optional[bool] = None,
+    meshcat=None,
+):
     """Builds one stage's diagram.
 
     Args:
@@ -175,14 +179,17 @@ def MakeKneeSelfPacedDiagram(scenario: KneeSelfPacedScenario, stage: str, rdmp_m
     leg_params = dc.replace(scenario.leg, impaired=impaired)
     b = DiagramBuilder()
     station = AddLowerLimbPr4Station(
-        b, time_step=scenario.plant_time_step, leg_params=leg_params,
+        b,
+        time_step=scenario.plant_time_step,
+        leg_params=leg_params,
         sensor_params=scenario.sensor,
         discrete_contact_approximation=scenario.discrete_contact_approximation,
     )
     plant = station.plant
     dmp = b.AddNamedSystem("rdmp", ReversibleDmp(rdmp_model, scenario.rdmp))
-    AddJointPid(b, plant, station.robot, dmp.GetOutputPort("position"),
-                dmp.GetOutputPort("velocity"), scenario.pid)
+    AddJointPid(
+        b, plant, station.robot, dmp.GetOutputPort("position"), dmp.GetOutputPort("velocity"), scenario.pid
+    )
     force = b.AddNamedSystem("representative_force", RepresentativeForce(*leg_params.l_eq))
     b.Connect(station.sensor.GetOutputPort("wrench"), force.GetInputPort("wrench"))
     gate = None
@@ -217,13 +224,22 @@ def MakeKneeSelfPacedDiagram(scenario: KneeSelfPacedScenario, stage: str, rdmp_m
         from rehab_drake.diagrams.recording import ForceArrow
 
         MeshcatVisualizer.AddToBuilder(
-            b, station.scene_graph, meshcat,
+            b,
+            station.scene_graph,
+            meshcat,
             MeshcatVisualizerParams(role=Role.kIllustration, publish_period=1 / scenario.record_fps),
         )
-        arrow = b.AddNamedSystem("force_arrow", ForceArrow(
-            meshcat, plant, plant.GetJointByName("ft_sensor_weld", station.robot),
-            plant.GetFrameByName("boot_strap", station.robot),
-            publish_period=1 / scenario.record_fps, offset_W=(0.0, -0.12, 0.0)))
+        arrow = b.AddNamedSystem(
+            "force_arrow",
+            ForceArrow(
+                meshcat,
+                plant,
+                plant.GetJointByName("ft_sensor_weld", station.robot),
+                plant.GetFrameByName("boot_strap", station.robot),
+                publish_period=1 / scenario.record_fps,
+                offset_W=(0.0, -0.12, 0.0),
+            ),
+        )
         b.Connect(station.sensor.GetOutputPort("wrench"), arrow.GetInputPort("wrench"))
         b.Connect(plant.get_body_poses_output_port(), arrow.GetInputPort("body_poses"))
         meshcat.SetCameraPose(np.array([-0.05, -1.15, 1.2]), np.array([-0.2, 0.0, 0.85]))
@@ -319,8 +335,9 @@ def RunKneeSelfPaced(scenario: KneeSelfPacedScenario = None, meshcat=None, progr
     wall1 = 0.0
     for k in range(scenario.n_demonstrations):
         tone = scenario.leg.trial_tone(k)
-        logs, wall = _simulate(built, duration, tone,
-                               _Progress(f"stage 1: demonstration {k + 1}", duration, progress))
+        logs, wall = _simulate(
+            built, duration, tone, _Progress(f"stage 1: demonstration {k + 1}", duration, progress)
+        )
         wall1 += wall
         demos.append(logs)
     T = min(len(d["time"]) for d in demos)
@@ -329,32 +346,47 @@ def RunKneeSelfPaced(scenario: KneeSelfPacedScenario = None, meshcat=None, progr
     r["demo_force"] = np.array([d["force"][:T, 0] for d in demos])
     r["demo_wrench"] = np.array([d["wrench"][:T] for d in demos])
     r["demo_q_ref"] = np.array([d["q_ref"][:T] for d in demos])
-    pose0, gap0, leg0 = zip(*(_robot_signals(built.station, d["plant_state"][:T]) for d in demos),
-                            strict=True)
+    pose0, gap0, leg0 = zip(
+        *(_robot_signals(built.station, d["plant_state"][:T]) for d in demos), strict=True
+    )
     r["demo_pose"], r["demo_gap"], r["demo_leg"] = np.array(pose0), np.array(gap0), np.array(leg0)
     r["path_time"], r["path_pose"], r["path_q"] = t_path, pose_path, q_path
     # -- stage 2: GMR of the force over the phase ------------------------------------------
     start = time.perf_counter()
-    gmr = fit_gmr(r["demo_phase"], r["demo_force"], n_components=scenario.n_components,
-                  random_state=scenario.leg.patient_seed)
+    gmr = fit_gmr(
+        r["demo_phase"],
+        r["demo_force"],
+        n_components=scenario.n_components,
+        random_state=scenario.leg.patient_seed,
+    )
     wall2 = time.perf_counter() - start
     walls = dict(wall_stage1=wall1, wall_stage2=wall2)
     # -- healthy check: a sixth healthy trial through the gate -----------------------------
     if scenario.healthy_check:
         built = MakeKneeSelfPacedDiagram(scenario, "reproduction", rdmp_model, gmr, impaired=False)
-        logs, wall = _simulate(built, duration, scenario.leg.trial_tone(scenario.n_demonstrations),
-                               _Progress("healthy check through gate", duration, progress))
+        logs, wall = _simulate(
+            built,
+            duration,
+            scenario.leg.trial_tone(scenario.n_demonstrations),
+            _Progress("healthy check through gate", duration, progress),
+        )
         walls["wall_check"] = wall
         r["check_time"] = logs["time"]
         for key in ("phase", "nu", "z", "force"):
             r[f"check_{key}"] = logs[key][:, 0]
     # -- stage 3: the impaired leg drives the exercise -------------------------------------
-    built = MakeKneeSelfPacedDiagram(scenario, "reproduction", rdmp_model, gmr, impaired=True,
-                                     meshcat=meshcat)
+    built = MakeKneeSelfPacedDiagram(
+        scenario, "reproduction", rdmp_model, gmr, impaired=True, meshcat=meshcat
+    )
     tone = dc.replace(scenario.leg, impaired=True).trial_tone(scenario.n_demonstrations + 1)
-    logs, wall3 = _simulate(built, scenario.stage3_duration, tone,
-                            _Progress("stage 3: impaired leg", scenario.stage3_duration, progress),
-                            meshcat=meshcat, fps=scenario.record_fps)
+    logs, wall3 = _simulate(
+        built,
+        scenario.stage3_duration,
+        tone,
+        _Progress("stage 3: impaired leg", scenario.stage3_duration, progress),
+        meshcat=meshcat,
+        fps=scenario.record_fps,
+    )
     walls["wall_stage3"] = wall3
     r["time"] = logs["time"]
     for key in ("phase", "nu", "z", "force", "gate_faults"):
@@ -367,9 +399,12 @@ def RunKneeSelfPaced(scenario: KneeSelfPacedScenario = None, meshcat=None, progr
     r["plant_q"] = logs["plant_state"][:, :nq]
     r.meta.update(walls)
     r.meta.update(
-        z_lim=scenario.gate.z_lim, one_sided=scenario.gate.one_sided,
-        knee_limit_deg=scenario.leg.knee_rom_limit_deg, knee_margin_deg=scenario.knee_margin_deg,
-        x_f=rdmp_model.xf, stage3_duration=scenario.stage3_duration,
+        z_lim=scenario.gate.z_lim,
+        one_sided=scenario.gate.one_sided,
+        knee_limit_deg=scenario.leg.knee_rom_limit_deg,
+        knee_margin_deg=scenario.knee_margin_deg,
+        x_f=rdmp_model.xf,
+        stage3_duration=scenario.stage3_duration,
         demo_duration=float(duration),
     )
     return r, gmr, rdmp_model

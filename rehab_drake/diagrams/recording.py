@@ -61,8 +61,17 @@ class ForceArrow(LeafSystem):
         path: the Meshcat path.
     """
 
-    def __init__(self, meshcat, plant, weld_joint, anchor_frame, publish_period: float = 1 / 30,
-                 scale: float = 0.01, offset_W=(0.0, 0.0, 0.0), path: str = "/force_arrow"):
+    def __init__(
+        self,
+        meshcat,
+        plant,
+        weld_joint,
+        anchor_frame,
+        publish_period: float = 1 / 30,
+        scale: float = 0.01,
+        offset_W=(0.0, 0.0, 0.0),
+        path: str = "/force_arrow",
+    ):
         super().__init__()
         if not (publish_period > 0 and scale > 0):
             raise ValueError(f"publish_period and scale must be > 0, got {publish_period}, {scale}")
@@ -76,9 +85,7 @@ class ForceArrow(LeafSystem):
         self._X_BA = anchor_frame.GetFixedPoseInBodyFrame()
         self._offset_W = np.asarray(offset_W, float)
         self._wrench = self.DeclareVectorInputPort("wrench", 6)
-        self._poses = self.DeclareAbstractInputPort(
-            "body_poses", AbstractValue.Make([RigidTransform()])
-        )
+        self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
         color = Rgba(0.9, 0.15, 0.1, 1.0)
         meshcat.SetObject(f"{path}/shaft", Cylinder(0.008, 1.0), color)
         meshcat.SetObject(f"{path}/head", Sphere(0.018), color)

@@ -65,9 +65,7 @@ class SelfPacedDemoScenario:
         if not self.n_demonstrations >= 1:
             raise ValueError(f"n_demonstrations must be >= 1, got {self.n_demonstrations}")
         if abs(self.path.dt - self.rdmp.time_step) > 1e-12:
-            raise ValueError(
-                f"path.dt ({self.path.dt}) must equal rdmp.time_step ({self.rdmp.time_step})"
-            )
+            raise ValueError(f"path.dt ({self.path.dt}) must equal rdmp.time_step ({self.rdmp.time_step})")
 
 
 def LoadSelfPacedDemoScenario(filename=None, data=None) -> SelfPacedDemoScenario:
@@ -82,9 +80,7 @@ def FitSelfPacedModels(scenario: SelfPacedDemoScenario):
     """
     t, pose = KneeExtensionPath(scenario.path)
     q = LowerLimbPr4Kinematics().inverse(pose)
-    rdmp_model = fit_rdmp(
-        q, scenario.path.dt, n_basis=scenario.n_basis, alpha_x=scenario.rdmp.alpha_x
-    )
+    rdmp_model = fit_rdmp(q, scenario.path.dt, n_basis=scenario.n_basis, alpha_x=scenario.rdmp.alpha_x)
     tau = rdmp_model.duration if scenario.rdmp.tau is None else scenario.rdmp.tau
     phase = np.exp(-scenario.rdmp.alpha_x * t / tau)
     force = scenario.force.demonstrations(phase, scenario.n_demonstrations, scenario.seed)
@@ -136,9 +132,7 @@ def RunSelfPacedDemo(scenario: SelfPacedDemoScenario = SelfPacedDemoScenario()):
     simulator = Simulator(diagram)
     simulator.AdvanceTo(scenario.duration)
     ctx = simulator.get_context()
-    results = Results(
-        meta=dict(z_lim=scenario.gate.z_lim, duration=scenario.duration, x_f=rdmp_model.xf)
-    )
+    results = Results(meta=dict(z_lim=scenario.gate.z_lim, duration=scenario.duration, x_f=rdmp_model.xf))
     results["demo_time"] = demo["time"]
     results["demo_phase"] = demo["phase"]
     results["demo_force"] = demo["force"]

@@ -26,8 +26,13 @@ from rehab_drake.models.kinematics.ankle_3prs import Ankle3PrsKinematics
 DEFAULT_TIME_STEP = RECOMMENDED_TIME_STEPS["ankle_3prs"]
 
 
-def WorkspacePoses(t, amplitude=(0.05, 0.20, 0.30), period=(8.0, 5.0, 4.0), ramp=1.0,
-                   kinematics: Ankle3PrsKinematics | None = None):
+def WorkspacePoses(
+    t,
+    amplitude=(0.05, 0.20, 0.30),
+    period=(8.0, 5.0, 4.0),
+    ramp=1.0,
+    kinematics: Ankle3PrsKinematics | None = None,
+):
     """Poses [z, beta, gamma] at times ``t`` (T,): sines about the home pose, faded in over
     ``ramp`` seconds (cubic) so the path starts at rest at home."""
     kin = kinematics or Ankle3PrsKinematics()
@@ -47,8 +52,7 @@ def WorkspaceTrajectory(duration: float, dt: float = 0.01, kinematics=None, **kw
         raise ValueError(f"duration must be > 0 s, got {duration}")
     t = np.arange(0.0, duration + dt + 1e-12, dt)
     q = kin.inverse(WorkspacePoses(t, kinematics=kin, **kwargs))
-    return PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
-        t, q.T, np.zeros(3), np.zeros(3))
+    return PiecewisePolynomial.CubicWithContinuousSecondDerivatives(t, q.T, np.zeros(3), np.zeros(3))
 
 
 @dc.dataclass
@@ -64,9 +68,13 @@ class Ankle3PrsParts:
     kinematics: Ankle3PrsKinematics
 
 
-def MakeAnkle3PrsTrackingDiagram(time_step: float = DEFAULT_TIME_STEP, duration: float = 10.0,
-                                 foot_params: FootParams | None = FootParams(), meshcat=None,
-                                 trajectory=None) -> Ankle3PrsParts:
+def MakeAnkle3PrsTrackingDiagram(
+    time_step: float = DEFAULT_TIME_STEP,
+    duration: float = 10.0,
+    foot_params: FootParams | None = FootParams(),
+    meshcat=None,
+    trajectory=None,
+) -> Ankle3PrsParts:
     """The 3-PRS (with the foot unless ``foot_params`` is None) tracking ``trajectory``
     (default WorkspaceTrajectory(duration)) with the plant's own PD (SAP, ``time_step``)."""
     if not time_step > 0:
@@ -74,7 +82,8 @@ def MakeAnkle3PrsTrackingDiagram(time_step: float = DEFAULT_TIME_STEP, duration:
     kin = Ankle3PrsKinematics()
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(
-        MultibodyPlantConfig(time_step=time_step, discrete_contact_approximation="sap"), builder)
+        MultibodyPlantConfig(time_step=time_step, discrete_contact_approximation="sap"), builder
+    )
     robot = AddRobot(plant, "ankle_3prs")
     foot = AddFoot(plant, robot, foot_params) if foot_params is not None else None
     plant.Finalize()
@@ -85,8 +94,9 @@ def MakeAnkle3PrsTrackingDiagram(time_step: float = DEFAULT_TIME_STEP, duration:
     if meshcat is not None:
         from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
 
-        MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat,
-                                       MeshcatVisualizerParams(publish_period=1 / 30))
+        MeshcatVisualizer.AddToBuilder(
+            builder, scene_graph, meshcat, MeshcatVisualizerParams(publish_period=1 / 30)
+        )
         meshcat.SetCameraPose(np.array([0.68, -0.58, 0.62]), np.array([0.0, 0.0, 0.40]))
     diagram = builder.Build()
     return Ankle3PrsParts(diagram, plant, robot, foot, torque, traj, kin)

@@ -95,9 +95,7 @@ def _AddArmVisuals(plant, model, dims: EtsMarseDimensions = EtsMarseDimensions()
     plant.RegisterVisualGeometry(
         world, RigidTransform([-0.04, 0.19, 0.82]), Box(0.22, 0.36, 0.62), "user_torso", shirt
     )
-    plant.RegisterVisualGeometry(
-        world, RigidTransform([0.0, 0.19, 1.30]), Sphere(0.10), "user_head", _SKIN
-    )
+    plant.RegisterVisualGeometry(world, RigidTransform([0.0, 0.19, 1.30]), Sphere(0.10), "user_head", _SKIN)
 
 
 def MakeSquareJointTrajectory(

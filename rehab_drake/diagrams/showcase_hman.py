@@ -34,9 +34,7 @@ def CircleTrajectory(
 ) -> PiecewisePolynomial:
     """Eq. 25, ``x = A (1 - cos wt), y = A sin wt``, as a cubic Hermite spline (exact rates)."""
     if not (amplitude > 0 and omega > 0 and duration > 0):
-        raise ValueError(
-            f"amplitude, omega, duration must be > 0, got {amplitude}, {omega}, {duration}"
-        )
+        raise ValueError(f"amplitude, omega, duration must be > 0, got {amplitude}, {omega}, {duration}")
     t = np.arange(0.0, duration + sample_period / 2, sample_period)
     X = np.vstack([amplitude * (1 - np.cos(omega * t)), amplitude * np.sin(omega * t)])
     V = np.vstack([amplitude * omega * np.sin(omega * t), amplitude * omega * np.cos(omega * t)])

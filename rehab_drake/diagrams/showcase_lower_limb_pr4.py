@@ -78,9 +78,11 @@ def AddLowerLimbPr4Station(
     if not 0 < time_step <= 0.01:
         raise ValueError(f"time_step must be in (0, 0.01] s, got {time_step}")
     plant, scene_graph = AddMultibodyPlant(
-        MultibodyPlantConfig(time_step=time_step,
-                             discrete_contact_approximation=discrete_contact_approximation),
-        builder)
+        MultibodyPlantConfig(
+            time_step=time_step, discrete_contact_approximation=discrete_contact_approximation
+        ),
+        builder,
+    )
     robot = AddRobot(plant, "lower_limb_pr4")
     kin = LowerLimbPr4Kinematics()
     SetLowerLimbPr4DefaultPose(plant, robot, pose, kin)
@@ -88,7 +90,7 @@ def AddLowerLimbPr4Station(
     if leg_params is not None:
         tone = tone or leg_params.trial_tone()
         leg = AddLeg(plant, robot, leg_params, tone=tone)
-        for joint, value in zip(leg.joints, LegPosture(leg_params, pose)):
+        for joint, value in zip(leg.joints, LegPosture(leg_params, pose), strict=False):
             joint.set_default_angle(value)
     plant.Finalize()
     if ActuatorOrder(plant, robot) != list(ACTUATED_JOINTS):
@@ -96,26 +98,31 @@ def AddLowerLimbPr4Station(
     torques = None
     if leg is not None:
         context = plant.CreateDefaultContext()
-        for joint, value in zip(leg.joints, SetLegStaticPosture(plant, context, leg, tone)):
+        for joint, value in zip(leg.joints, SetLegStaticPosture(plant, context, leg, tone), strict=False):
             joint.set_default_angle(value)
         torques = AddLegPassiveTorques(builder, plant, leg, tone)
     sensor = None
     if sensor_params is not None:
-        sensor = builder.AddNamedSystem("ft_sensor", ForceTorqueSensor(
-            plant, plant.GetJointByName("ft_sensor_weld", robot), sensor_params))
+        sensor = builder.AddNamedSystem(
+            "ft_sensor",
+            ForceTorqueSensor(plant, plant.GetJointByName("ft_sensor_weld", robot), sensor_params),
+        )
         builder.Connect(plant.get_reaction_forces_output_port(), sensor.get_input_port(0))
     return LowerLimbPr4Station(plant, scene_graph, robot, leg, torques, sensor, kin)
 
 
-def KneePathJointTrajectory(kinematics: LowerLimbPr4Kinematics, duration_s: float = 21.51,
-                            hold_s: float = 1.5, back_and_forth: bool = False,
-                            ramp_s: float = 2.0):
+def KneePathJointTrajectory(
+    kinematics: LowerLimbPr4Kinematics,
+    duration_s: float = 21.51,
+    hold_s: float = 1.5,
+    back_and_forth: bool = False,
+    ramp_s: float = 2.0,
+):
     """Joint trajectory q(t) (PiecewisePolynomial, 4 rows) of the knee-extension path
     (``rehab_drake.exercises``), sampled every 10 ms and interpolated shape-preserving (C1);
     optionally returning."""
     ts = np.arange(0.0, duration_s + 1e-9, 0.01)
-    poses = KneeExtensionPose(
-        ts, KneeExtensionPathParams(duration=duration_s, hold=hold_s, ramp=ramp_s))
+    poses = KneeExtensionPose(ts, KneeExtensionPathParams(duration=duration_s, hold=hold_s, ramp=ramp_s))
     if back_and_forth:
         ts = np.concatenate([ts, ts[1:] + duration_s])
         poses = np.concatenate([poses, poses[::-1][1:]])
@@ -123,8 +130,9 @@ def KneePathJointTrajectory(kinematics: LowerLimbPr4Kinematics, duration_s: floa
     return PiecewisePolynomial.CubicShapePreserving(ts, q.T, zero_end_point_derivatives=True)
 
 
-def MakeShowcaseDiagram(meshcat=None, time_step: float = RECOMMENDED_TIME_STEP,
-                        leg_params: LegParams = LegParams()):
+def MakeShowcaseDiagram(
+    meshcat=None, time_step: float = RECOMMENDED_TIME_STEP, leg_params: LegParams = LegParams()
+):
     """The robot and the seated patient's leg doing the knee extension forward and back.
 
     Returns (diagram, duration_s). With ``meshcat``, adds a MeshcatVisualizer and sets the
@@ -133,15 +141,16 @@ def MakeShowcaseDiagram(meshcat=None, time_step: float = RECOMMENDED_TIME_STEP,
     builder = DiagramBuilder()
     station = AddLowerLimbPr4Station(builder, time_step=time_step, leg_params=leg_params)
     half = 8.0
-    traj = KneePathJointTrajectory(station.kinematics, duration_s=half, hold_s=0.5,
-                                   back_and_forth=True, ramp_s=1.5)
+    traj = KneePathJointTrajectory(
+        station.kinematics, duration_s=half, hold_s=0.5, back_and_forth=True, ramp_s=1.5
+    )
     source = builder.AddNamedSystem("knee_path", TrajectorySource(traj, output_derivative_order=1))
-    builder.Connect(source.get_output_port(),
-                    station.plant.get_desired_state_input_port(station.robot))
+    builder.Connect(source.get_output_port(), station.plant.get_desired_state_input_port(station.robot))
     if meshcat is not None:
         from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
 
-        MeshcatVisualizer.AddToBuilder(builder, station.scene_graph, meshcat,
-                                       MeshcatVisualizerParams(role=Role.kIllustration))
+        MeshcatVisualizer.AddToBuilder(
+            builder, station.scene_graph, meshcat, MeshcatVisualizerParams(role=Role.kIllustration)
+        )
         meshcat.SetCameraPose(np.array([-0.1, -1.9, 1.15]), np.array([-0.25, 0.0, 0.8]))
     return builder.Build(), 2 * half

@@ -36,9 +36,7 @@ class GmrModel:
         if getattr(gm, "covariance_type", None) != "full" or not hasattr(gm, "means_"):
             raise ValueError("mixture must be a fitted GaussianMixture with full covariances")
         if gm.means_.shape[1] != 2:
-            raise ValueError(
-                f"mixture must be over [input, output] (2 dimensions), got {gm.means_.shape[1]}"
-            )
+            raise ValueError(f"mixture must be over [input, output] (2 dimensions), got {gm.means_.shape[1]}")
         mu = gm.means_
         cov = gm.covariances_
         var_i = cov[:, 0, 0]
@@ -59,9 +57,7 @@ class GmrModel:
             value.setflags(write=False)
             object.__setattr__(self, name, value)
         # plain-float copies for the scalar path
-        object.__setattr__(
-            self, "_rows", list(zip(*(consts[k].tolist() for k in consts), strict=True))
-        )
+        object.__setattr__(self, "_rows", list(zip(*(consts[k].tolist() for k in consts), strict=True)))
 
     @property
     def n_components(self) -> int:

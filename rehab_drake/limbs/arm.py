@@ -248,9 +248,7 @@ class UserIntentForce(_HandleForceSource):
         body, p_BQ = HandleGripPoint(plant, model_instance)
         super().__init__(plant, body, p_BQ, 3)
         self.params = params
-        self._target = (
-            self.DeclareVectorInputPort("target_position", 3) if target_from_input else None
-        )
+        self._target = self.DeclareVectorInputPort("target_position", 3) if target_from_input else None
 
     def _force(self, context):
         p = self.params
@@ -302,9 +300,7 @@ def AddUserIntentForce(
     Connects the plant's body poses and velocities to it and (``connect=True``) its
     ``spatial_forces`` to the plant's applied-spatial-force input. Returns the system.
     """
-    system = builder.AddNamedSystem(
-        name, UserIntentForce(plant, model_instance, params, target_from_input)
-    )
+    system = builder.AddNamedSystem(name, UserIntentForce(plant, model_instance, params, target_from_input))
     if connect:
         _connect_forces(builder, plant, [system], name + "_mux")
     else:

@@ -120,31 +120,44 @@ class FootParams:
         if self.side not in ("right", "left"):
             raise ValueError(f"side must be 'right' or 'left', got {self.side!r}")
         checks = {
-            "body_mass": (20.0, 200.0), "body_height": (1.2, 2.2),
-            "dorsiflexion_range": (0.0, math.pi / 2), "plantarflexion_range": (0.0, math.pi / 2),
-            "inversion_range": (0.0, math.pi / 2), "eversion_range": (0.0, math.pi / 2),
-            "dorsiflexion_moment": (0.0, 200.0), "plantarflexion_moment": (0.0, 200.0),
-            "inversion_moment": (0.0, 200.0), "eversion_moment": (0.0, 200.0),
-            "shape": (0.0, 20.0), "injured_range_fraction": (0.0, 1.0),
+            "body_mass": (20.0, 200.0),
+            "body_height": (1.2, 2.2),
+            "dorsiflexion_range": (0.0, math.pi / 2),
+            "plantarflexion_range": (0.0, math.pi / 2),
+            "inversion_range": (0.0, math.pi / 2),
+            "eversion_range": (0.0, math.pi / 2),
+            "dorsiflexion_moment": (0.0, 200.0),
+            "plantarflexion_moment": (0.0, 200.0),
+            "inversion_moment": (0.0, 200.0),
+            "eversion_moment": (0.0, 200.0),
+            "shape": (0.0, 20.0),
+            "injured_range_fraction": (0.0, 1.0),
         }
         for name, (lo, hi) in checks.items():
             v = getattr(self, name)
             if not (np.isfinite(v) and lo < v <= hi):
                 raise ValueError(f"{name} must be in ({lo}, {hi}], got {v}")
-        for name in ("ankle_damping", "knee_vertical_stiffness", "knee_horizontal_stiffness",
-                     "knee_torsion_stiffness", "knee_force_damping", "knee_torque_damping",
-                     "foot_com_down"):
+        for name in (
+            "ankle_damping",
+            "knee_vertical_stiffness",
+            "knee_horizontal_stiffness",
+            "knee_torsion_stiffness",
+            "knee_force_damping",
+            "knee_torque_damping",
+            "foot_com_down",
+        ):
             v = getattr(self, name)
             if not (np.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be finite and >= 0, got {v}")
         if not (np.isfinite(self.foot_com_forward) and abs(self.foot_com_forward) < 0.15):
-            raise ValueError(f"foot_com_forward must be in (-0.15, 0.15) m, "
-                             f"got {self.foot_com_forward}")
+            raise ValueError(f"foot_com_forward must be in (-0.15, 0.15) m, got {self.foot_com_forward}")
         if not 0.0 <= self.knee_weight_share <= 1.0:
             raise ValueError(f"knee_weight_share must be in [0, 1], got {self.knee_weight_share}")
         if self.knee_weight_share > 0 and not self.knee_vertical_stiffness > 0:
-            raise ValueError("knee_vertical_stiffness must be > 0 when knee_weight_share > 0, "
-                             f"got {self.knee_vertical_stiffness}")
+            raise ValueError(
+                "knee_vertical_stiffness must be > 0 when knee_weight_share > 0, "
+                f"got {self.knee_vertical_stiffness}"
+            )
         if not isinstance(self.injured, bool):
             raise ValueError(f"injured must be a bool, got {self.injured!r}")
 
@@ -206,8 +219,12 @@ class PassiveMomentCurve:
         self.pos_range, self.neg_range = pos_range, neg_range
         self.shape = shape
         # tau(theta) = -a f(theta/pos) + b f(-theta/neg); two linear conditions on a, b.
-        A = np.array([[-1.0, float(_f(-pos_range / neg_range, shape))],
-                      [-float(_f(-neg_range / pos_range, shape)), 1.0]])
+        A = np.array(
+            [
+                [-1.0, float(_f(-pos_range / neg_range, shape))],
+                [-float(_f(-neg_range / pos_range, shape)), 1.0],
+            ]
+        )
         self.a, self.b = np.linalg.solve(A, np.array([-pos_moment, neg_moment]))
 
     def __call__(self, theta):
@@ -220,21 +237,32 @@ class PassiveMomentCurve:
 
         def df(u):
             den = math.expm1(k)
-            return np.where(u > _LINEAR_BEYOND, k * math.exp(k * _LINEAR_BEYOND) / den,
-                            k * np.exp(k * np.minimum(u, _LINEAR_BEYOND)) / den)
+            return np.where(
+                u > _LINEAR_BEYOND,
+                k * math.exp(k * _LINEAR_BEYOND) / den,
+                k * np.exp(k * np.minimum(u, _LINEAR_BEYOND)) / den,
+            )
 
         theta = np.asarray(theta, float)
-        return (-self.a * df(theta / self.pos_range) / self.pos_range
-                - self.b * df(-theta / self.neg_range) / self.neg_range)
+        return (
+            -self.a * df(theta / self.pos_range) / self.pos_range
+            - self.b * df(-theta / self.neg_range) / self.neg_range
+        )
 
 
 def AnkleMomentCurves(params: FootParams):
     """(dorsiflexion curve, inversion curve) of ``params`` (healthy or injured ranges)."""
     r = params.ranges()
-    df = PassiveMomentCurve(r["dorsiflexion"], r["plantarflexion"], params.dorsiflexion_moment,
-                            params.plantarflexion_moment, params.shape)
-    inv = PassiveMomentCurve(r["inversion"], r["eversion"], params.inversion_moment,
-                             params.eversion_moment, params.shape)
+    df = PassiveMomentCurve(
+        r["dorsiflexion"],
+        r["plantarflexion"],
+        params.dorsiflexion_moment,
+        params.plantarflexion_moment,
+        params.shape,
+    )
+    inv = PassiveMomentCurve(
+        r["inversion"], r["eversion"], params.inversion_moment, params.eversion_moment, params.shape
+    )
     return df, inv
 
 
@@ -253,8 +281,13 @@ class FootHandles:
     params: FootParams
 
 
-def AddFoot(plant, robot_instance, params: FootParams = FootParams(),
-            seat_frame_name: str = "foot_seat", name: str = "foot") -> FootHandles:
+def AddFoot(
+    plant,
+    robot_instance,
+    params: FootParams = FootParams(),
+    seat_frame_name: str = "foot_seat",
+    name: str = "foot",
+) -> FootHandles:
     """Adds the foot, ankle and shank to ``plant`` (before Finalize), the foot welded in the
     boot of the robot ``robot_instance`` at its frame ``seat_frame_name``.
 
@@ -272,31 +305,44 @@ def AddFoot(plant, robot_instance, params: FootParams = FootParams(),
     L = p.foot_length
     com = np.array([0.0, p.foot_com_forward, h - p.foot_com_down])  # in the foot frame (insole)
     foot = plant.AddRigidBody(
-        "foot", instance,
-        SpatialInertia(p.foot_mass, com,
-                       UnitInertia.SolidBox(0.09, L, 0.06).ShiftFromCenterOfMass(-com)))
-    talus = plant.AddRigidBody(
-        "talus", instance, SpatialInertia.SolidSphereWithMass(0.05, 0.02))
+        "foot",
+        instance,
+        SpatialInertia(p.foot_mass, com, UnitInertia.SolidBox(0.09, L, 0.06).ShiftFromCenterOfMass(-com)),
+    )
+    talus = plant.AddRigidBody("talus", instance, SpatialInertia.SolidSphereWithMass(0.05, 0.02))
     lc = p.shank_com_from_ankle
     shank = plant.AddRigidBody(
-        "shank", instance,
-        SpatialInertia(p.shank_mass, np.array([0.0, 0.0, lc]),
-                       UnitInertia.SolidCylinder(0.045, p.shank_length, np.array([0, 0, 1.0]))
-                       .ShiftFromCenterOfMass(-np.array([0.0, 0.0, lc]))))
-    foot_weld = plant.AddJoint(WeldJoint("foot_in_boot", seat, foot.body_frame(),
-                                         RigidTransform()))
+        "shank",
+        instance,
+        SpatialInertia(
+            p.shank_mass,
+            np.array([0.0, 0.0, lc]),
+            UnitInertia.SolidCylinder(0.045, p.shank_length, np.array([0, 0, 1.0])).ShiftFromCenterOfMass(
+                -np.array([0.0, 0.0, lc])
+            ),
+        ),
+    )
+    foot_weld = plant.AddJoint(WeldJoint("foot_in_boot", seat, foot.body_frame(), RigidTransform()))
     # Ankle frames at the ankle centre, aligned with the robot's home axes.
     X_FA = RigidTransform(np.array([0.0, 0.0, h]))
     ankle_on_foot = plant.AddFrame(FixedOffsetFrame("ankle_on_foot", foot.body_frame(), X_FA))
     inv_axis = np.array([0.0, -1.0, 0.0]) if p.side == "right" else np.array([0.0, 1.0, 0.0])
-    inversion = plant.AddJoint(RevoluteJoint(
-        "ankle_inversion", ankle_on_foot, talus.body_frame(), inv_axis, p.ankle_damping))
-    dorsiflexion = plant.AddJoint(RevoluteJoint(
-        "ankle_dorsiflexion", talus.body_frame(), shank.body_frame(), np.array([-1.0, 0.0, 0.0]),
-        p.ankle_damping))
+    inversion = plant.AddJoint(
+        RevoluteJoint("ankle_inversion", ankle_on_foot, talus.body_frame(), inv_axis, p.ankle_damping)
+    )
+    dorsiflexion = plant.AddJoint(
+        RevoluteJoint(
+            "ankle_dorsiflexion",
+            talus.body_frame(),
+            shank.body_frame(),
+            np.array([-1.0, 0.0, 0.0]),
+            p.ankle_damping,
+        )
+    )
     # Knee support: bushing between a world frame and the knee, pre-loaded upward.
-    knee_on_shank = plant.AddFrame(FixedOffsetFrame(
-        "knee", shank.body_frame(), RigidTransform(np.array([0.0, 0.0, p.shank_length]))))
+    knee_on_shank = plant.AddFrame(
+        FixedOffsetFrame("knee", shank.body_frame(), RigidTransform(np.array([0.0, 0.0, p.shank_length])))
+    )
     X_WSeat = _default_pose_in_world(plant, seat)
     p_WKnee = X_WSeat @ np.array([0.0, 0.0, h + p.shank_length])
     g = 9.81
@@ -304,18 +350,27 @@ def AddFoot(plant, robot_instance, params: FootParams = FootParams(),
         preload = p.knee_weight_share * p.shank_mass * g / p.knee_vertical_stiffness
     else:
         preload = 0.0
-    knee_world = plant.AddFrame(FixedOffsetFrame(
-        f"{name}_knee_anchor", plant.world_frame(),
-        RigidTransform(X_WSeat.rotation(), p_WKnee + np.array([0.0, 0.0, preload]))))
+    knee_world = plant.AddFrame(
+        FixedOffsetFrame(
+            f"{name}_knee_anchor",
+            plant.world_frame(),
+            RigidTransform(X_WSeat.rotation(), p_WKnee + np.array([0.0, 0.0, preload])),
+        )
+    )
     kh, kv, kt = p.knee_horizontal_stiffness, p.knee_vertical_stiffness, p.knee_torsion_stiffness
-    bushing = plant.AddForceElement(LinearBushingRollPitchYaw(
-        knee_world, knee_on_shank,
-        np.array([kt, kt, kt]), np.full(3, p.knee_torque_damping),
-        np.array([kh, kh, kv]), np.full(3, p.knee_force_damping)))
+    bushing = plant.AddForceElement(
+        LinearBushingRollPitchYaw(
+            knee_world,
+            knee_on_shank,
+            np.array([kt, kt, kt]),
+            np.full(3, p.knee_torque_damping),
+            np.array([kh, kh, kv]),
+            np.full(3, p.knee_force_damping),
+        )
+    )
     if plant.geometry_source_is_registered():
         _add_visuals(plant, foot, shank, p)
-    return FootHandles(instance, foot, talus, shank, foot_weld, dorsiflexion, inversion,
-                       bushing, params)
+    return FootHandles(instance, foot, talus, shank, foot_weld, dorsiflexion, inversion, bushing, params)
 
 
 def _default_pose_in_world(plant, frame) -> RigidTransform:
@@ -356,15 +411,21 @@ def _add_visuals(plant, foot, shank, p):
     L, h = p.foot_length, p.ankle_height
     heel = 0.25 * L
     plant.RegisterVisualGeometry(
-        foot, RigidTransform(np.array([0.0, 0.5 * L - heel, 0.5 * h])), Box(0.09, L, h),
-        "foot", skin)
-    plant.RegisterVisualGeometry(foot, RigidTransform(np.array([0.0, 0.0, h])), Sphere(0.03),
-                                 "malleolus", skin)
+        foot, RigidTransform(np.array([0.0, 0.5 * L - heel, 0.5 * h])), Box(0.09, L, h), "foot", skin
+    )
     plant.RegisterVisualGeometry(
-        shank, RigidTransform(np.array([0.0, 0.0, 0.5 * p.shank_length])),
-        Cylinder(0.045, p.shank_length), "shank", skin)
+        foot, RigidTransform(np.array([0.0, 0.0, h])), Sphere(0.03), "malleolus", skin
+    )
     plant.RegisterVisualGeometry(
-        shank, RigidTransform(np.array([0.0, 0.0, p.shank_length])), Sphere(0.055), "knee", skin)
+        shank,
+        RigidTransform(np.array([0.0, 0.0, 0.5 * p.shank_length])),
+        Cylinder(0.045, p.shank_length),
+        "shank",
+        skin,
+    )
+    plant.RegisterVisualGeometry(
+        shank, RigidTransform(np.array([0.0, 0.0, p.shank_length])), Sphere(0.055), "knee", skin
+    )
 
 
 class PassiveAnkleTorque(LeafSystem):
@@ -400,10 +461,8 @@ class PassiveAnkleTorque(LeafSystem):
         if not plant.is_finalized():
             raise ValueError("PassiveAnkleTorque needs a finalized plant")
         self._nq, self._nv = plant.num_positions(), plant.num_velocities()
-        self._iq = np.array([handles.dorsiflexion.position_start(),
-                             handles.inversion.position_start()])
-        self._iv = np.array([handles.dorsiflexion.velocity_start(),
-                             handles.inversion.velocity_start()])
+        self._iq = np.array([handles.dorsiflexion.position_start(), handles.inversion.position_start()])
+        self._iv = np.array([handles.dorsiflexion.velocity_start(), handles.inversion.velocity_start()])
         self._curves = AnkleMomentCurves(handles.params)
         self._state = self.DeclareVectorInputPort("plant_state", self._nq + self._nv)
         self.DeclareVectorOutputPort("ankle_torque", 2, self._calc_torque)
@@ -425,20 +484,21 @@ class PassiveAnkleTorque(LeafSystem):
         output.SetFromVector(tau)
 
 
-def AddPassiveAnkleTorque(builder, plant, handles: FootHandles,
-                          connect: bool = True) -> PassiveAnkleTorque:
+def AddPassiveAnkleTorque(builder, plant, handles: FootHandles, connect: bool = True) -> PassiveAnkleTorque:
     """Adds PassiveAnkleTorque (named ``passive_ankle_torque``), wires the plant's state into
     it and, if ``connect``, its generalized force into the plant's applied generalized force."""
     system = builder.AddNamedSystem("passive_ankle_torque", PassiveAnkleTorque(plant, handles))
     builder.Connect(plant.get_state_output_port(), system.get_input_port(0))
     if connect:
-        builder.Connect(system.GetOutputPort("generalized_force"),
-                        plant.get_applied_generalized_force_input_port())
+        builder.Connect(
+            system.GetOutputPort("generalized_force"), plant.get_applied_generalized_force_input_port()
+        )
     return system
 
 
-def ExpectedSensorWrench(params: FootParams, boot_mass: float, boot_com, seat_height: float,
-                         g: float = 9.81) -> np.ndarray:
+def ExpectedSensorWrench(
+    params: FootParams, boot_mass: float, boot_com, seat_height: float, g: float = 9.81
+) -> np.ndarray:
     """Hand computation of the sensor reading with the robot still at its home pose (level
     platform, ankle neutral, shank vertical): the wrench [tau; f] the boot exerts on the
     sensor about the weld origin (``sensor_weld``), in the weld frame (z up, foot along +y).
@@ -449,10 +509,11 @@ def ExpectedSensorWrench(params: FootParams, boot_mass: float, boot_com, seat_he
     p = params
     loads = [
         (boot_mass, np.asarray(boot_com, float)),
-        (p.foot_mass, np.array([0.0, p.foot_com_forward, seat_height + p.ankle_height
-                                - p.foot_com_down])),
-        ((1.0 - p.knee_weight_share) * p.shank_mass, np.array([0.0, 0.0, seat_height
-                                                                + p.ankle_height + 1.0])),
+        (p.foot_mass, np.array([0.0, p.foot_com_forward, seat_height + p.ankle_height - p.foot_com_down])),
+        (
+            (1.0 - p.knee_weight_share) * p.shank_mass,
+            np.array([0.0, 0.0, seat_height + p.ankle_height + 1.0]),
+        ),
     ]
     f = np.zeros(3)
     tau = np.zeros(3)

@@ -47,7 +47,6 @@ from pydrake.multibody.tree import (
     RevoluteJoint,
     RotationalInertia,
     SpatialInertia,
-    UnitInertia,
 )
 from pydrake.systems.framework import BasicVector, LeafSystem
 
@@ -72,7 +71,7 @@ def _check3(name, values, lo, hi):
     vals = list(values)
     if len(vals) != 3:
         raise ValueError(f"{name} must hold 3 values (hip, knee, ankle), got {values}")
-    for j, v in zip(JOINT_NAMES, vals):
+    for j, v in zip(JOINT_NAMES, vals, strict=False):
         _check(f"{name}[{j}]", v, lo, hi)
 
 
@@ -204,7 +203,9 @@ class LegParams:
             d = d * np.clip(1 + self.trial_spread * rng.standard_normal(3), 0.3, 2.0)
             rest = rest + np.deg2rad(self.trial_rest_spread_deg) * rng.standard_normal(3)
         return LegTone(
-            stiffness=tuple(k), damping=tuple(d), rest=tuple(rest),
+            stiffness=tuple(k),
+            damping=tuple(d),
+            rest=tuple(rest),
             knee_limit=np.deg2rad(self.knee_rom_limit_deg) if self.impaired else -np.inf,
             impairment_stiffness=self.impairment_stiffness if self.impaired else 0.0,
             impairment_damping=self.impairment_damping if self.impaired else 0.0,
@@ -227,9 +228,14 @@ class LegTone:
     impairment_damping: float
 
     def vector(self) -> np.ndarray:
-        return np.concatenate([self.stiffness, self.damping, self.rest,
-                               [max(self.knee_limit, -1e3), self.impairment_stiffness,
-                                self.impairment_damping]])
+        return np.concatenate(
+            [
+                self.stiffness,
+                self.damping,
+                self.rest,
+                [max(self.knee_limit, -1e3), self.impairment_stiffness, self.impairment_damping],
+            ]
+        )
 
 
 def PassiveTorques(tone: LegTone, q, v) -> np.ndarray:
@@ -240,9 +246,15 @@ def PassiveTorques(tone: LegTone, q, v) -> np.ndarray:
     damps only further extension).
     """
     v = np.asarray(v, float)
-    tau = _ElasticTorques(np.asarray(tone.stiffness), np.asarray(tone.rest), tone.knee_limit,
-                          tone.impairment_stiffness, tone.impairment_damping,
-                          np.asarray(q, float), v)
+    tau = _ElasticTorques(
+        np.asarray(tone.stiffness),
+        np.asarray(tone.rest),
+        tone.knee_limit,
+        tone.impairment_stiffness,
+        tone.impairment_damping,
+        np.asarray(q, float),
+        v,
+    )
     return tau - np.asarray(tone.damping) * v
 
 
@@ -275,8 +287,10 @@ def LegPosture(params: LegParams, pose) -> np.ndarray:
     r2 = d[0] ** 2 + d[2] ** 2
     cb = (r2 - lt * lt - ls * ls) / (2 * lt * ls)
     if not -1 < cb < 1:
-        raise ValueError(f"the leg cannot reach the boot at pose {pose}: hip-ankle distance "
-                         f"{np.sqrt(r2):.3f} m, reach ({abs(lt - ls):.3f}, {lt + ls:.3f}) m")
+        raise ValueError(
+            f"the leg cannot reach the boot at pose {pose}: hip-ankle distance "
+            f"{np.sqrt(r2):.3f} m, reach ({abs(lt - ls):.3f}, {lt + ls:.3f}) m"
+        )
     b = np.arccos(cb)
     delta = np.arctan2(-d[2], d[0])
     eps = np.arctan2(ls * np.sin(b), lt + ls * np.cos(b))
@@ -312,8 +326,13 @@ def _segment_inertia(m, com, r_x, r_y, r_z):
     return SpatialInertia.MakeFromCentralInertia(m, np.asarray(com, float), I_com)
 
 
-def AddLeg(plant, robot_instance, params: LegParams = LegParams(), name: str = "leg",
-           tone: typing.Optional["LegTone"] = None) -> LegHandles:
+def AddLeg(
+    plant,
+    robot_instance,
+    params: LegParams = LegParams(),
+    name: str = "leg",
+    tone: typing.Optional["LegTone"] = None,
+) -> LegHandles:
     """Adds the leg to ``plant`` (not yet finalized), strapped to ``robot_instance``'s boot.
 
     Bodies ``thigh``, ``shank``, ``foot`` in a new model instance ``name``; revolute joints
@@ -330,21 +349,30 @@ def AddLeg(plant, robot_instance, params: LegParams = LegParams(), name: str = "
     p = params
     inst = plant.AddModelInstance(name)
     lt, ls, lf = p.thigh_length, p.shank_length, p.foot_length
-    thigh = plant.AddRigidBody("thigh", inst, _segment_inertia(
-        p.thigh_mass, [0.4095 * lt, 0, 0], 0.149 * lt, 0.329 * lt, 0.329 * lt))
-    shank = plant.AddRigidBody("shank", inst, _segment_inertia(
-        p.shank_mass, [0.4459 * ls, 0, 0], 0.103 * ls, 0.255 * ls, 0.249 * ls))
+    thigh = plant.AddRigidBody(
+        "thigh", inst, _segment_inertia(p.thigh_mass, [0.4095 * lt, 0, 0], 0.149 * lt, 0.329 * lt, 0.329 * lt)
+    )
+    shank = plant.AddRigidBody(
+        "shank", inst, _segment_inertia(p.shank_mass, [0.4459 * ls, 0, 0], 0.103 * ls, 0.255 * ls, 0.249 * ls)
+    )
     foot_com = [-p.heel_behind_ankle + 0.4415 * lf, 0, -0.5 * p.ankle_height]
-    foot = plant.AddRigidBody("foot", inst, _segment_inertia(
-        p.foot_mass, foot_com, 0.124 * lf, 0.257 * lf, 0.245 * lf))
+    foot = plant.AddRigidBody(
+        "foot", inst, _segment_inertia(p.foot_mass, foot_com, 0.124 * lf, 0.257 * lf, 0.245 * lf)
+    )
 
-    hip_frame = plant.AddFrame(FixedOffsetFrame(
-        "hip_in_world", plant.world_frame(), RigidTransform(p.p_WHip()), inst))
-    knee_frame = plant.AddFrame(FixedOffsetFrame(
-        "knee_on_thigh", thigh.body_frame(), RigidTransform([lt, 0, 0])))
-    ankle_frame = plant.AddFrame(FixedOffsetFrame(
-        "ankle_on_shank", shank.body_frame(),
-        RigidTransform(RotationMatrix.MakeYRotation(-np.pi / 2), [ls, 0, 0])))
+    hip_frame = plant.AddFrame(
+        FixedOffsetFrame("hip_in_world", plant.world_frame(), RigidTransform(p.p_WHip()), inst)
+    )
+    knee_frame = plant.AddFrame(
+        FixedOffsetFrame("knee_on_thigh", thigh.body_frame(), RigidTransform([lt, 0, 0]))
+    )
+    ankle_frame = plant.AddFrame(
+        FixedOffsetFrame(
+            "ankle_on_shank",
+            shank.body_frame(),
+            RigidTransform(RotationMatrix.MakeYRotation(-np.pi / 2), [ls, 0, 0]),
+        )
+    )
     y = np.array([0.0, 1.0, 0.0])
     d = (tone or p.trial_tone()).damping
     hip = plant.AddJoint(RevoluteJoint("hip", hip_frame, thigh.body_frame(), y, d[0]))
@@ -356,11 +384,12 @@ def AddLeg(plant, robot_instance, params: LegParams = LegParams(), name: str = "
     strap = plant.GetFrameByName("boot_strap", robot_instance)
     kr, dr = p.strap_torque_stiffness, p.strap_torque_damping
     kf, df = p.strap_force_stiffness, p.strap_force_damping
-    bushing = plant.AddForceElement(LinearBushingRollPitchYaw(
-        strap, foot.body_frame(), [kr] * 3, [dr] * 3, [kf] * 3, [df] * 3))
+    bushing = plant.AddForceElement(
+        LinearBushingRollPitchYaw(strap, foot.body_frame(), [kr] * 3, [dr] * 3, [kf] * 3, [df] * 3)
+    )
 
     posture = p.start_posture()
-    for joint, value in zip((hip, knee, ankle), posture):
+    for joint, value in zip((hip, knee, ankle), posture, strict=False):
         joint.set_default_angle(value)
 
     if plant.geometry_source_is_registered():
@@ -374,26 +403,32 @@ def _AddLegVisuals(plant, p, thigh, shank, foot):
     skin = np.array([0.93, 0.75, 0.62, 1.0])
     lt, ls = p.thigh_length, p.shank_length
     R_x = RotationMatrix.MakeYRotation(np.pi / 2)  # capsule axis z -> body x
-    plant.RegisterVisualGeometry(thigh, RigidTransform(R_x, [lt / 2, 0, 0]),
-                                 Capsule(0.065, lt), "thigh", skin)
-    plant.RegisterVisualGeometry(shank, RigidTransform(R_x, [ls / 2, 0, 0]),
-                                 Capsule(0.045, ls), "shank", skin)
+    plant.RegisterVisualGeometry(
+        thigh, RigidTransform(R_x, [lt / 2, 0, 0]), Capsule(0.065, lt), "thigh", skin
+    )
+    plant.RegisterVisualGeometry(
+        shank, RigidTransform(R_x, [ls / 2, 0, 0]), Capsule(0.045, ls), "shank", skin
+    )
     plant.RegisterVisualGeometry(shank, RigidTransform(), Sphere(0.06), "knee", skin)
     lf = p.foot_length
     plant.RegisterVisualGeometry(
-        foot, RigidTransform([-p.heel_behind_ankle + lf / 2, 0, -p.ankle_height / 2]),
-        Box(lf, p.foot_width, p.ankle_height), "foot", skin)
+        foot,
+        RigidTransform([-p.heel_behind_ankle + lf / 2, 0, -p.ankle_height / 2]),
+        Box(lf, p.foot_width, p.ankle_height),
+        "foot",
+        skin,
+    )
 
 
 def SetLegPositions(plant, context, leg: LegHandles, pose) -> None:
     """Sets the leg's joints in ``context`` to its posture at robot pose ``pose``."""
-    for joint, value in zip(leg.joints, LegPosture(leg.params, pose)):
+    for joint, value in zip(leg.joints, LegPosture(leg.params, pose), strict=False):
         joint.set_angle(context, value)
 
 
 def SetLegDefaultPose(leg: LegHandles, pose) -> None:
     """Sets the leg's default joint angles to its posture at robot pose ``pose``."""
-    for joint, value in zip(leg.joints, LegPosture(leg.params, pose)):
+    for joint, value in zip(leg.joints, LegPosture(leg.params, pose), strict=False):
         joint.set_default_angle(value)
 
 
@@ -448,7 +483,7 @@ class LegPassiveTorques(LeafSystem):
         context = self.GetMyContextFromRoot(root_context)
         context.get_mutable_numeric_parameter(self._tone_index).SetFromVector(tone.vector())
         plant_context = self._plant.GetMyMutableContextFromRoot(root_context)
-        for joint, d in zip(self._leg.joints, tone.damping):
+        for joint, d in zip(self._leg.joints, tone.damping, strict=False):
             joint.SetDampingVector(plant_context, [d])
 
     def GetTone(self, context) -> np.ndarray:
@@ -463,8 +498,9 @@ class LegPassiveTorques(LeafSystem):
         output.SetFromVector(out)
 
 
-def AddLegPassiveTorques(builder, plant, leg: LegHandles, tone: typing.Optional[LegTone] = None,
-                         connect: bool = True) -> LegPassiveTorques:
+def AddLegPassiveTorques(
+    builder, plant, leg: LegHandles, tone: typing.Optional[LegTone] = None, connect: bool = True
+) -> LegPassiveTorques:
     """Adds ``LegPassiveTorques`` named "leg_passive_torques" and wires it to ``plant``.
 
     With ``connect`` its output feeds ``plant.get_applied_generalized_force_input_port()``
@@ -491,15 +527,16 @@ def LegGeneralizedForces(plant, plant_context, leg: LegHandles, tone: typing.Opt
     return -tau_id[vi] + PassiveTorques(tone, q, np.zeros(3))
 
 
-def SetLegStaticPosture(plant, plant_context, leg: LegHandles, tone: typing.Optional[LegTone] = None,
-                        tol: float = 1e-9) -> np.ndarray:
+def SetLegStaticPosture(
+    plant, plant_context, leg: LegHandles, tone: typing.Optional[LegTone] = None, tol: float = 1e-9
+) -> np.ndarray:
     """Moves the leg (robot and velocities as they are in ``plant_context``) to its static
     equilibrium under gravity, the bushing and ``tone`` (Newton from the current posture),
     so a simulation starts without a settling transient. Returns the joint angles."""
     q = np.array([j.get_angle(plant_context) for j in leg.joints])
 
     def residual(x):
-        for joint, value in zip(leg.joints, x):
+        for joint, value in zip(leg.joints, x, strict=False):
             joint.set_angle(plant_context, value)
         return LegGeneralizedForces(plant, plant_context, leg, tone)
 

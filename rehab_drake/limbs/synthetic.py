@@ -47,9 +47,7 @@ class SyntheticForceParams:
         if not (math.isfinite(self.shape) and self.shape > 0):
             raise ValueError(f"shape must be > 0, got {self.shape}")
         if self.impairment_progress is not None and not 0 < self.impairment_progress <= 1:
-            raise ValueError(
-                f"impairment_progress must be in (0, 1] or None, got {self.impairment_progress}"
-            )
+            raise ValueError(f"impairment_progress must be in (0, 1] or None, got {self.impairment_progress}")
         if not 0 < self.x_f < 1:
             raise ValueError(f"x_f must be in (0, 1), got {self.x_f}")
 

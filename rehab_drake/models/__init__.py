@@ -55,8 +55,7 @@ def AddRobot(plant: MultibodyPlant, name: str, prefix: str = ""):
     url = RobotUrl(name)
     if plant.time_step() <= 0:
         raise ValueError(
-            f"AddRobot({name!r}) needs a discrete plant (time_step > 0), "
-            f"got time_step={plant.time_step()}"
+            f"AddRobot({name!r}) needs a discrete plant (time_step > 0), got time_step={plant.time_step()}"
         )
     if plant.get_discrete_contact_approximation() == DiscreteContactApproximation.kTamsi:
         raise ValueError(

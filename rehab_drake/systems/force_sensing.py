@@ -151,10 +151,10 @@ def RepresentativeForce_(T):
             # explicit prerequisites: feedthrough from ``wrench`` (and the tare's state), known
             # without Drake's symbolic probe of the calc
             self.DeclareVectorOutputPort(
-                "force", 1, self._calc_force,
-                prerequisites_of_calc={
-                    self.input_port_ticket(self._wrench.get_index()), self.xd_ticket()
-                },
+                "force",
+                1,
+                self._calc_force,
+                prerequisites_of_calc={self.input_port_ticket(self._wrench.get_index()), self.xd_ticket()},
             )
 
         def _construct_copy(self, other, converter=None):
@@ -216,8 +216,7 @@ class ForceTorqueSensorParams:
             nyquist = 0.5 / self.time_step
             if not self.cutoff_hz < nyquist:
                 raise ValueError(
-                    f"cutoff_hz must be below the Nyquist frequency {nyquist} Hz, "
-                    f"got {self.cutoff_hz}"
+                    f"cutoff_hz must be below the Nyquist frequency {nyquist} Hz, got {self.cutoff_hz}"
                 )
 
 

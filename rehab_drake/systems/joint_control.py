@@ -84,9 +84,7 @@ class JointPidIntegral(LeafSystem):
         super().__init__()
         idx = np.asarray(position_indices, int)
         if idx.ndim != 1 or idx.size != len(params.ki):
-            raise ValueError(
-                f"position_indices must list {len(params.ki)} joints (one per gain), got {idx}"
-            )
+            raise ValueError(f"position_indices must list {len(params.ki)} joints (one per gain), got {idx}")
         if idx.min() < 0 or idx.max() >= state_size:
             raise ValueError(f"position_indices must be in [0, {state_size}), got {idx}")
         self._idx = idx
@@ -108,8 +106,15 @@ class JointPidIntegral(LeafSystem):
         discrete_state.set_value(self._u, np.minimum(np.maximum(u, -self._limit), self._limit))
 
 
-def AddJointPid(builder, plant, model_instance, desired_position, desired_velocity,
-                params: JointPidParams = JointPidParams(), name: str = "joint_pid"):
+def AddJointPid(
+    builder,
+    plant,
+    model_instance,
+    desired_position,
+    desired_velocity,
+    params: JointPidParams = JointPidParams(),
+    name: str = "joint_pid",
+):
     """Closes a joint PID on the actuated joints of ``model_instance``.
 
     Sets the plant's PD gains (kp, kd) on the instance's actuators, feeds

@@ -120,9 +120,7 @@ class ReversibleDmp(LeafSystem):
             [np.ones((model.n_basis, 1)), model.weights * model.k_s + (model.y0 - model.k_s * f0)]
         )
         tau = model.duration if params.tau is None else params.tau
-        self._param_index = self.DeclareNumericParameter(
-            BasicVector(np.array([params.K, params.D, tau]))
-        )
+        self._param_index = self.DeclareNumericParameter(BasicVector(np.array([params.K, params.D, tau])))
         self._nu = self.DeclareVectorInputPort("relative_velocity", 1)
         x0, xdot0, path = self._on_path(model.x0, 1.0, 0.0, params.alpha_x / tau)
         groups = [
@@ -138,8 +136,12 @@ class ReversibleDmp(LeafSystem):
         for name, group in zip(("phase", "position", "velocity", "acceleration"), groups, strict=False):
             self.DeclareStateOutputPort(name, group)
         (
-            self._phase, self._position, self._velocity, self._acceleration,
-            self._scalars, self._error,
+            self._phase,
+            self._position,
+            self._velocity,
+            self._acceleration,
+            self._scalars,
+            self._error,
         ) = (int(g) for g in groups)
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=params.time_step, offset_sec=0.0, update=self._update
@@ -199,9 +201,7 @@ class ReversibleDmp(LeafSystem):
         discrete_state.set_value(self._position, out[0])
         discrete_state.set_value(self._velocity, out[1])
         discrete_state.set_value(self._acceleration, out[2])
-        discrete_state.get_mutable_value(self._scalars)[:] = (
-            xdot, nu, faults, saturations, off_path
-        )
+        discrete_state.get_mutable_value(self._scalars)[:] = (xdot, nu, faults, saturations, off_path)
 
     # -- context access --------------------------------------------------------------------
     def SetState(self, context, phase: float, position=None, velocity=None, nu_prev=1.0):

@@ -328,9 +328,7 @@ def MakeEtsMarseSdf(dims: EtsMarseDimensions = EtsMarseDimensions()) -> str:
     )
     base_visuals += _visual("boom", *_bar((-0.25, 0.15, -0.1), (0, 0.15, -0.1), 0.04), _GREY)
     base_visuals += _visual("boom2", *_bar((0, 0.15, -0.1), (0, 0, -0.1), 0.04), _GREY)
-    base_visuals += _visual(
-        "floor_plate", f"-0.25 0.15 {_f(z0)} 0 0 0", _box((0.4, 0.4, 0.02)), _DARK
-    )
+    base_visuals += _visual("floor_plate", f"-0.25 0.15 {_f(z0)} 0 0 0", _box((0.4, 0.4, 0.02)), _DARK)
     out.append(
         _link_xml(
             "link_0",

@@ -89,24 +89,33 @@ class Ankle3PrsGeometry:
     motor_peak_torque: float = 11.43
 
     def __post_init__(self):
-        for name in ("base_radius", "platform_radius", "bar_length", "home_heave", "lead",
-                     "motor_continuous_torque", "motor_peak_torque"):
+        for name in (
+            "base_radius",
+            "platform_radius",
+            "bar_length",
+            "home_heave",
+            "lead",
+            "motor_continuous_torque",
+            "motor_peak_torque",
+        ):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0):
                 raise ValueError(f"{name} must be finite and > 0, got {value}")
         gap = self.base_radius - self.platform_radius
         if not abs(gap) < self.bar_length:
             raise ValueError(
-                f"bar_length must exceed |base_radius - platform_radius| = {abs(gap)}, "
-                f"got {self.bar_length}")
+                f"bar_length must exceed |base_radius - platform_radius| = {abs(gap)}, got {self.bar_length}"
+            )
         if not self.stroke_lower < 0 < self.stroke_upper:
             raise ValueError(
                 f"stroke must satisfy stroke_lower < 0 < stroke_upper, got "
-                f"[{self.stroke_lower}, {self.stroke_upper}]")
+                f"[{self.stroke_lower}, {self.stroke_upper}]"
+            )
         if not self.motor_peak_torque >= self.motor_continuous_torque:
             raise ValueError(
                 f"motor_peak_torque must be >= motor_continuous_torque "
-                f"({self.motor_continuous_torque}), got {self.motor_peak_torque}")
+                f"({self.motor_continuous_torque}), got {self.motor_peak_torque}"
+            )
 
     @property
     def home_bar_angle(self) -> float:
@@ -226,8 +235,12 @@ class Ankle3PrsKinematics:
 
     def _xy_from_rotation(self, R):
         c, s, Rp = self._c, self._s, self.geometry.platform_radius
-        g = Rp * (-R[..., 0, 0, None] * c * s - R[..., 0, 1, None] * s**2
-                  + R[..., 1, 0, None] * c**2 + R[..., 1, 1, None] * c * s)  # (T, 3)
+        g = Rp * (
+            -R[..., 0, 0, None] * c * s
+            - R[..., 0, 1, None] * s**2
+            + R[..., 1, 0, None] * c**2
+            + R[..., 1, 1, None] * c * s
+        )  # (T, 3)
         x = (2.0 / 3.0) * np.sum(s * g, axis=-1)
         y = -(2.0 / 3.0) * np.sum(c * g, axis=-1)
         return x, y
@@ -259,7 +272,8 @@ class Ankle3PrsKinematics:
             raise ValueError(
                 f"{where} unreachable: leg {n + 1} coupling bar (l_r = {g.bar_length} m) "
                 f"cannot span the horizontal distance {d[t, n]:.4f} m to its spherical joint "
-                f"(sample {t})")
+                f"(sample {t})"
+            )
         alpha = np.arcsin(ratio)
         q = pts[..., 2] - g.bar_length * np.cos(alpha) - g.home_joint_height
         low, high = q < g.stroke_lower - 1e-12, q > g.stroke_upper + 1e-12
@@ -268,7 +282,8 @@ class Ankle3PrsKinematics:
             raise ValueError(
                 f"{where} unreachable: leg {n + 1} prismatic joint would need q = "
                 f"{q[t, n]:.4f} m, outside its stroke [{g.stroke_lower}, {g.stroke_upper}] m "
-                f"(sample {t})")
+                f"(sample {t})"
+            )
         return q, alpha
 
     def inverse(self, pose):
@@ -291,9 +306,10 @@ class Ankle3PrsKinematics:
     # ----------------------------------------------------------------- forward
     def _points_from_legs(self, q, alpha):
         g = self.geometry
-        pts = (self.b_xy - g.bar_length * np.sin(alpha)[:, None] * self.u)
-        pts = pts + ((g.home_joint_height + q + g.bar_length * np.cos(alpha))[:, None]
-                     * np.array([0.0, 0.0, 1.0]))
+        pts = self.b_xy - g.bar_length * np.sin(alpha)[:, None] * self.u
+        pts = pts + (
+            (g.home_joint_height + q + g.bar_length * np.cos(alpha))[:, None] * np.array([0.0, 0.0, 1.0])
+        )
         return pts
 
     def closure_residual(self, q, alpha):
@@ -310,8 +326,9 @@ class Ankle3PrsKinematics:
         lm = g.platform_side
         for _ in range(max_iter):
             pts = self._points_from_legs(q, alpha)
-            dP = -g.bar_length * (np.cos(alpha)[:, None] * self.u
-                                  + np.sin(alpha)[:, None] * np.array([0.0, 0.0, 1.0]))
+            dP = -g.bar_length * (
+                np.cos(alpha)[:, None] * self.u + np.sin(alpha)[:, None] * np.array([0.0, 0.0, 1.0])
+            )
             F = np.empty(3)
             J = np.zeros((3, 3))
             for k, (i, j) in enumerate(pairs):
@@ -324,8 +341,10 @@ class Ankle3PrsKinematics:
             if np.max(np.abs(F)) < tol:
                 return alpha, pts
             alpha = alpha - np.linalg.solve(J, F)
-        raise ValueError(f"forward kinematics did not converge for q = {q} (|Gamma| = "
-                         f"{np.max(np.abs(F)):.2e} m after {max_iter} Newton steps)")
+        raise ValueError(
+            f"forward kinematics did not converge for q = {q} (|Gamma| = "
+            f"{np.max(np.abs(F)):.2e} m after {max_iter} Newton steps)"
+        )
 
     def pose_from_points(self, pts):
         """[z, beta, gamma] and parasitic [x, y, phi] from the three spherical points (3, 3)."""
@@ -352,8 +371,10 @@ class Ankle3PrsKinematics:
         low, high = Q < g.stroke_lower - 1e-12, Q > g.stroke_upper + 1e-12
         if np.any(low | high):
             t, n = np.argwhere(low | high)[0]
-            raise ValueError(f"q[{n}] (leg {n + 1}) = {Q[t, n]} m is outside the stroke "
-                             f"[{g.stroke_lower}, {g.stroke_upper}] m")
+            raise ValueError(
+                f"q[{n}] (leg {n + 1}) = {Q[t, n]} m is outside the stroke "
+                f"[{g.stroke_lower}, {g.stroke_upper}] m"
+            )
         guess = self.home_pose if pose_guess is None else np.asarray(pose_guess, float)
         alpha = self.passive_angles(np.atleast_2d(guess)[0])
         for t, qt in enumerate(Q):
@@ -439,8 +460,9 @@ def _bar_rotation(theta, alpha):
     return Rz @ Ry
 
 
-def SetAnkle3PrsPose(plant, context, model_instance, pose,
-                     kinematics: Ankle3PrsKinematics | None = None, velocities=True):
+def SetAnkle3PrsPose(
+    plant, context, model_instance, pose, kinematics: Ankle3PrsKinematics | None = None, velocities=True
+):
     """Sets all nine joint coordinates of the 3-PRS in ``context`` to the closed-loop
     configuration of ``pose`` = [z, beta, gamma] (and zero velocities if ``velocities``)."""
     kin = kinematics or Ankle3PrsKinematics()
@@ -449,8 +471,7 @@ def SetAnkle3PrsPose(plant, context, model_instance, pose,
     a0 = kin.geometry.home_bar_angle
     for n in range(3):
         plant.GetJointByName(PRISMATIC_JOINTS[n], model_instance).set_translation(context, q[n])
-        plant.GetJointByName(REVOLUTE_JOINTS[n], model_instance).set_angle(
-            context, alpha[n] - a0)
+        plant.GetJointByName(REVOLUTE_JOINTS[n], model_instance).set_angle(context, alpha[n] - a0)
     ball = plant.GetJointByName(BALL_JOINT, model_instance)
     ball.set_angles(context, kin.ball_joint_rpy(pose))
     if velocities:
@@ -468,12 +489,10 @@ def PlatformPoseFromPlant(plant, context, model_instance):
     X_BP = X_WB.inverse() @ X_WP
     rpy = RollPitchYaw(X_BP.rotation())
     p = X_BP.translation()
-    return np.array([p[2], rpy.pitch_angle(), rpy.roll_angle()]), np.array(
-        [p[0], p[1], rpy.yaw_angle()])
+    return np.array([p[2], rpy.pitch_angle(), rpy.roll_angle()]), np.array([p[0], p[1], rpy.yaw_angle()])
 
 
-def LoopClosureGap(plant, context, model_instance,
-                   kinematics: Ankle3PrsKinematics | None = None) -> float:
+def LoopClosureGap(plant, context, model_instance, kinematics: Ankle3PrsKinematics | None = None) -> float:
     """Largest distance (m) between the two points of the loop-closing ball constraints
     (bar 2 and bar 3 ends vs. the platform's spherical joints P2, P3)."""
     kin = kinematics or Ankle3PrsKinematics()

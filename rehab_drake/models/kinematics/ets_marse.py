@@ -214,9 +214,7 @@ class EtsMarseKinematics:
             err = np.linalg.norm(np.asarray(p_target) - self.handle_position(q))
             if err < tol:
                 return q
-            q = self.step_toward(
-                q, p_target, dt=1.0, gain=1.0, damping=damping, max_joint_speed=0.3
-            )
+            q = self.step_toward(q, p_target, dt=1.0, gain=1.0, damping=damping, max_joint_speed=0.3)
         raise ValueError(
             f"target {np.round(p_target, 4).tolist()} m not reached by the ETS-MARSE arm within "
             f"its joint limits (error {err:.3g} m after {max_iterations} iterations)"

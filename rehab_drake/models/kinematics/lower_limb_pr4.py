@@ -151,8 +151,12 @@ class LowerLimbPr4Kinematics:
     #: Home pose: the start of the knee-extension path.
     HOME = np.array([-0.18, 0.9, 0.0, 0.0])
 
-    def __init__(self, geometry: LowerLimbPr4Geometry = LowerLimbPr4Geometry(),
-                 tol: float = 1e-12, max_iterations: int = 30):
+    def __init__(
+        self,
+        geometry: LowerLimbPr4Geometry = LowerLimbPr4Geometry(),
+        tol: float = 1e-12,
+        max_iterations: int = 30,
+    ):
         self.geometry = geometry
         self.tol = tol
         self.max_iterations = max_iterations
@@ -213,13 +217,13 @@ class LowerLimbPr4Kinematics:
         if q is None:
             q = np.linalg.norm(l, axis=-1)
         g = self.geometry
-        Xs, qs, ls, Rs = (np.atleast_2d(X), np.atleast_2d(q), l.reshape(-1, 4, 3),
-                          R.reshape(-1, 3, 3))
+        Xs, qs, ls, Rs = (np.atleast_2d(X), np.atleast_2d(q), l.reshape(-1, 4, 3), R.reshape(-1, 3, 3))
         bad_z = np.nonzero(Xs[:, 1] <= 0)[0]
         if bad_z.size:
             k = bad_z[0]
-            raise ValueError(f"pose {Xs[k]} (sample {k}) is unreachable: the platform must be "
-                             f"above the base (Z_m > 0)")
+            raise ValueError(
+                f"pose {Xs[k]} (sample {k}) is unreachable: the platform must be above the base (Z_m > 0)"
+            )
         lo, hi = np.asarray(g.q_min), g.q_max
         u = ls / qs[..., None]
         n = Rs[:, :, 2]  # platform normal (world)
@@ -229,19 +233,22 @@ class LowerLimbPr4Kinematics:
             for k in np.nonzero((qs[:, i] < lo[i] - 1e-12) | (qs[:, i] > hi[i] + 1e-12))[0][:1]:
                 raise ValueError(
                     f"pose {Xs[k]} (sample {k}) is unreachable: {name} needs length "
-                    f"{qs[k, i]:.4f} m, outside its stroke [{lo[i]:.3f}, {hi[i]:.3f}] m")
+                    f"{qs[k, i]:.4f} m, outside its stroke [{lo[i]:.3f}, {hi[i]:.3f}] m"
+                )
             for k in np.nonzero(ang_s[:, i] > g.spherical_limit)[0][:1]:
                 joint = "spherical" if i < 3 else "platform universal"
                 raise ValueError(
                     f"pose {Xs[k]} (sample {k}) is unreachable: {name}'s {joint} joint needs "
                     f"{np.rad2deg(ang_s[k, i]):.1f} deg, beyond its limit "
-                    f"{np.rad2deg(g.spherical_limit):.1f} deg")
+                    f"{np.rad2deg(g.spherical_limit):.1f} deg"
+                )
             if i < 3:
                 for k in np.nonzero(ang_u[:, i] > g.universal_limit)[0][:1]:
                     raise ValueError(
                         f"pose {Xs[k]} (sample {k}) is unreachable: {name}'s universal joint "
                         f"needs {np.rad2deg(ang_u[k, i]):.1f} deg, beyond its limit "
-                        f"{np.rad2deg(g.universal_limit):.1f} deg")
+                        f"{np.rad2deg(g.universal_limit):.1f} deg"
+                    )
 
     def joint_angles(self, pose) -> dict:
         """Passive joint angles (deg) used by the limit checks: 'spherical' (..., 4) is the
@@ -250,7 +257,9 @@ class LowerLimbPr4Kinematics:
         l, R, _, _ = self.legs(pose)
         u = l / np.linalg.norm(l, axis=-1)[..., None]
         return {
-            "spherical": np.rad2deg(np.arccos(np.clip(np.einsum("...ij,...j->...i", u, R[..., :, 2]), -1, 1))),
+            "spherical": np.rad2deg(
+                np.arccos(np.clip(np.einsum("...ij,...j->...i", u, R[..., :, 2]), -1, 1))
+            ),
             "universal": np.rad2deg(np.arccos(np.clip(u[..., 2], -1, 1))),
         }
 
@@ -309,9 +318,11 @@ class LowerLimbPr4Kinematics:
         if bad.any():
             k = int(np.nonzero(bad)[0][0])
             m = self.singularity_measures(np.atleast_2d(X)[k])
-            raise ValueError(f"pose {np.atleast_2d(X)[k]} (sample {k}) is near a singularity: "
-                             f"det J_x = {m['det']:.4g}, min twist angle "
-                             f"{np.rad2deg(m['min_twist_angle']):.2f} deg")
+            raise ValueError(
+                f"pose {np.atleast_2d(X)[k]} (sample {k}) is near a singularity: "
+                f"det J_x = {m['det']:.4g}, min twist angle "
+                f"{np.rad2deg(m['min_twist_angle']):.2f} deg"
+            )
 
     # ----------------------------------------------------------------------------------
     def forward(self, q, pose_guess=None, check_limits: bool = True) -> np.ndarray:
@@ -332,8 +343,10 @@ class LowerLimbPr4Kinematics:
             for i, name in enumerate(LIMB_NAMES):
                 bad = np.nonzero((Qs[:, i] < lo[i]) | (Qs[:, i] > hi[i]))[0]
                 if bad.size:
-                    raise ValueError(f"q[{i}] = {Qs[bad[0], i]:.4f} m (sample {bad[0]}): {name} "
-                                     f"is outside its stroke [{lo[i]:.3f}, {hi[i]:.3f}] m")
+                    raise ValueError(
+                        f"q[{i}] = {Qs[bad[0], i]:.4f} m (sample {bad[0]}): {name} "
+                        f"is outside its stroke [{lo[i]:.3f}, {hi[i]:.3f}] m"
+                    )
         guess = self._last if pose_guess is None else np.asarray(pose_guess, float)
         X = np.broadcast_to(guess, Q.shape).copy()
         for _ in range(self.max_iterations):
@@ -347,8 +360,10 @@ class LowerLimbPr4Kinematics:
             l, R, _, _ = self.legs(X)
             err = np.max(np.abs(np.linalg.norm(l, axis=-1) - Q))
             if err > max(self.tol, 1e-9):
-                raise ValueError(f"forward kinematics did not converge for q = {Q} "
-                                 f"(residual {err:.3g} m after {self.max_iterations} iterations)")
+                raise ValueError(
+                    f"forward kinematics did not converge for q = {Q} "
+                    f"(residual {err:.3g} m after {self.max_iterations} iterations)"
+                )
         if check_limits:
             self.check_limits(X)
         self._last = np.atleast_2d(X)[-1].copy()
@@ -416,14 +431,15 @@ def SetLowerLimbPr4Pose(plant, context, model_instance, pose, kinematics=None) -
     q = plant.GetPositions(context).copy()
     for name, value in _tree_values(pose, kinematics).items():
         joint = plant.GetJointByName(name, model_instance)
-        q[joint.position_start():joint.position_start() + joint.num_positions()] = np.atleast_1d(value)
+        q[joint.position_start() : joint.position_start() + joint.num_positions()] = np.atleast_1d(value)
     plant.SetPositions(context, q)
 
 
 def ActuatedJointPositions(plant, context, model_instance) -> np.ndarray:
     """q = [q1, q2, q3, q4], the leg lengths read from the plant's prismatic joints."""
-    return np.array([plant.GetJointByName(n, model_instance).get_translation(context)
-                     for n in ACTUATED_JOINTS])
+    return np.array(
+        [plant.GetJointByName(n, model_instance).get_translation(context) for n in ACTUATED_JOINTS]
+    )
 
 
 def PlatformPose(plant, context, model_instance) -> np.ndarray:
@@ -442,11 +458,14 @@ def LoopClosureGaps(plant, context, model_instance, geometry=None) -> np.ndarray
 def LoopClosureBodies(plant, context, model_instance):
     """The platform's pose (4x4) and the three UPS rods' origins (3, 3) in the world."""
     X_WP = plant.EvalBodyPoseInWorld(context, plant.GetBodyByName("platform", model_instance))
-    p_WRods = np.array([
-        plant.EvalBodyPoseInWorld(
-            context, plant.GetBodyByName(f"ups{i + 1}_rod", model_instance)).translation()
-        for i in range(3)
-    ])
+    p_WRods = np.array(
+        [
+            plant.EvalBodyPoseInWorld(
+                context, plant.GetBodyByName(f"ups{i + 1}_rod", model_instance)
+            ).translation()
+            for i in range(3)
+        ]
+    )
     return X_WP.GetAsMatrix4(), p_WRods
 
 
