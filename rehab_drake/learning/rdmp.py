@@ -16,8 +16,8 @@ the reproduction error of the knee path is below 1e-4 of its range (tests/test_r
 
 Evaluation is local: a kernel more than ``_window`` centres away from x weighs less than
 4e-18 relative to the nearest one (below double precision), so f_p, df_p/dx and d2f_p/dx2
-are computed exactly (to double precision) from a window of kernels around x. That keeps one evaluation at a few
-microseconds with N = 1000, as a control step needs.
+are computed exactly (to double precision) from a window of kernels around x. That keeps
+one evaluation at a few microseconds with N = 1000, as a control step needs.
 """
 
 import dataclasses as dc
