@@ -16,7 +16,7 @@ n_components: 8            # M
 leg:
   patient_seed: 7
   knee_rom_limit_deg: 62.0     # the impaired knee resists extension beyond this flexion
-  impairment_stiffness: 150.0  # N m/rad (the strap of Fig. 1b)
+  impairment_stiffness: 300.0  # N m/rad (the strap of Fig. 1b): peak z about 13 (the paper: 15)
 pid:                       # joint PID: plant PD (kp, kd) + integral (ki), per prismatic joint
   kp: [1.0e6, 1.0e6, 1.0e6, 1.0e6]
   kd: [2.0e4, 2.0e4, 2.0e4, 2.0e4]
