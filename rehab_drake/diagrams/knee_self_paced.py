@@ -84,9 +84,9 @@ class KneeSelfPacedScenario:
         healthy_check: run a sixth healthy trial through the gate (it must never reverse).
         knee_margin_deg: how far the impaired knee may be pushed past its range limit, deg.
             Once the force leaves the band, nu reaches 0 within about 0.3 s (eq. 21 with
-            z well above z_lim); near the limit the knee extends at most 3 deg/s at the
-            nominal speed, so the robot carries it at most 1 deg further, and the strap's and
-            the boot's compliance add less than another degree: 2 deg.
+            z well above z_lim); near the limit the knee extends at most 4 deg/s at the
+            nominal speed (measured), so the robot carries it at most 1.2 deg further, and
+            the strap's and the boot's compliance add less than another degree: 2.5 deg.
         record_fps: frames per second of the meshcat recording.
     """
 
@@ -105,7 +105,7 @@ class KneeSelfPacedScenario:
     discrete_contact_approximation: str = "similar"
     stage3_duration: float = 60.0
     healthy_check: bool = True
-    knee_margin_deg: float = 2.0
+    knee_margin_deg: float = 2.5
     record_fps: float = 30.0
 
     def __post_init__(self):
