@@ -35,12 +35,7 @@ def _plant_only(scenario):
         sensor_params=scenario.sensor,
         discrete_contact_approximation=scenario.discrete_contact_approximation,
     )
-    traj = KneePathJointTrajectory(
-        station.kinematics,
-        duration_s=scenario.path.duration,
-        hold_s=scenario.path.hold,
-        ramp_s=scenario.path.ramp,
-    )
+    traj = KneePathJointTrajectory(station.kinematics, path=scenario.path)
     src = b.AddSystem(TrajectorySource(traj, output_derivative_order=1))
     b.Connect(src.get_output_port(), station.plant.get_desired_state_input_port(station.robot))
     sim = Simulator(b.Build())
@@ -78,8 +73,9 @@ def _report(label, scenario):
     print(f"  whole experiment (fits, post-processing included) {total:.2f} s wall: {rtf:.1f}x")
     share = plant / (meta["wall_stage1"] / n)
     print(
-        f"  wall time of one demonstration: plant (robot + leg model) {100 * share:.0f} %, "
-        f"Python controller systems and logging {100 * (1 - share):.0f} %"
+        f"  wall time of one demonstration: plant (robot + leg model under a C++ trajectory "
+        f"source, timed alone) {100 * share:.0f} %; the rest, {100 * (1 - share):.0f} %, is the "
+        "Python controller systems, the loggers and their wiring"
     )
     print(
         f"  loop-closure gap, max over all runs: {1e6 * m.max_gap:.2f} um; tracking RMS "
@@ -94,9 +90,10 @@ def _report(label, scenario):
 
 def main():
     scenario = LoadKneeSelfPacedScenario()
+    # warm-up (imports, BLAS threads); each measured run fits its own RDMP and GMR
     RunKneeSelfPaced(
         LoadKneeSelfPacedScenario(data="n_demonstrations: 2\nstage3_duration: 1.0\nhealthy_check: false\n")
-    )  # warm-up
+    )
     _report("scenario default", scenario)
     _report("5 ms step", LoadKneeSelfPacedScenario(data="plant_time_step: 0.005\n"))
 

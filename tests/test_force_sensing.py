@@ -234,3 +234,29 @@ def test_sensor_needs_a_finalized_plant():
     weld = plant.WeldFrames(plant.world_frame(), body.body_frame())
     with pytest.raises(ValueError, match="finalized"):
         ForceTorqueSensor(plant, weld)
+
+
+def test_sensor_noise_start_separates_trials():
+    params = ForceTorqueSensorParams(noise_std=(0.0, 0.0, 0.0, 0.5, 0.5, 0.5), seed=1)
+    diagram, sensor = _hanging_load(params, time_step=0.01)
+
+    def reading(start):
+        sim = Simulator(diagram)
+        sensor.SetNoiseStart(sensor.GetMyMutableContextFromRoot(sim.get_mutable_context()), start)
+        sim.AdvanceTo(0.3)
+        return sensor.get_output_port().Eval(sensor.GetMyContextFromRoot(sim.get_context()))
+
+    np.testing.assert_array_equal(reading(0), reading(0))
+    assert np.abs(reading(0) - reading(5000))[3:].min() > 1e-6
+    with pytest.raises(ValueError, match="start"):
+        sensor.SetNoiseStart(diagram.CreateDefaultContext(), -1)
+
+
+def test_representative_force_of_logged_wrenches_equals_the_system():
+    from rehab_drake.systems.force_sensing import RepresentativeForceOf
+
+    rf = RepresentativeForce(0.25, 0.1, 0.4)
+    w = np.random.default_rng(2).standard_normal((20, 6))
+    np.testing.assert_allclose(
+        RepresentativeForceOf(w, (0.25, 0.1, 0.4)), [_force(rf, row) for row in w], rtol=1e-14
+    )

@@ -33,6 +33,9 @@ def test_stage1_tracks_the_reference_and_the_demonstrations_differ(run):
     assert r.demo_force.shape[0] == 5
     assert max(m.tracking_rms) < 2e-3 and max(m.tracking_max) < 2e-3  # m
     assert m.demo_spread > 0.1  # N: the trials' tone differs
+    # each trial has its own sensor noise: sample-to-sample changes differ between trials
+    jitter = np.diff(r.demo_wrench[:, 200:400, 3], axis=1)
+    assert np.abs(jitter[0] - jitter[1]).std() > 0.3
     # the force norm grows along the extension as in the lab's demonstrations (1 -> 18 N)
     mean = r.demo_force.mean(axis=0)
     assert mean[50:150].mean() < 3.0 and 10.0 < mean[-200:].mean() < 25.0
@@ -53,7 +56,9 @@ def test_stage3_the_impaired_leg_drives_reversals(run):
     assert m.fall_times and max(m.fall_times) < 1.2  # nu 1 -> -1 within about a second
     assert m.rise_times and min(m.rise_times) > 3 * max(m.fall_times)
     assert m.phase_went_back
-    assert np.all(np.abs(r.nu) <= 1.0)
+    # the force is inside the band until the knee reaches its limit (the first attempt)
+    first = np.argmax(r.z > z_lim)
+    assert r.time[first] > 5.0 and np.abs(r.z[100:first]).max() < z_lim
     # the exercise never completes: the knee's limit stops it
     assert r.phase.min() > r.meta["x_f"] + 0.1
 
@@ -106,11 +111,39 @@ def test_a_shortened_scenario_file_runs_through_the_same_path(tmp_path, capsys):
     assert r.demo_force.shape == (2, 801)
     assert r.time[-1] == pytest.approx(2.0, abs=0.011)
     assert not (tmp_path / "knee_self_paced" / "stage3_recording.html").exists()
-    assert "stage 3" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "2 healthy demonstrations" in out and "loop-closure gap" in out
+
+
+def test_progress_is_reported_per_stage_in_logs(tmp_path, capsys):
+    scenario = tmp_path / "tiny.yaml"
+    scenario.write_text(
+        "n_demonstrations: 2\nhealthy_check: false\nstage3_duration: 1.0\nn_basis: 400\n"
+        "path: {duration: 8.0, hold: 0.5, ramp: 1.0}\n"
+    )
+    assert (
+        main(
+            [
+                "simulate",
+                "knee-self-paced",
+                "--scenario",
+                str(scenario),
+                "--out",
+                str(tmp_path),
+                "--no-record",
+            ]
+        )
+        == 0
+    )
+    err = capsys.readouterr().err
+    assert "stage 1: demonstration 2" in err and "stage 3: impaired leg" in err
+    assert "\r" not in err  # not a terminal: one line per stage
 
 
 def test_scenario_defaults_are_the_papers_and_yaml_is_strict():
     s = LoadKneeSelfPacedScenario()
+    # the packaged YAML and the dataclass agree, so a user file overrides either the same way
+    assert s == KneeSelfPacedScenario()
     assert (s.gate.z_lim, s.gate.c1, s.gate.c2, s.gate.c3, s.gate.c4) == (5.0, 0.05, 0.01, 0.005, 0.001)
     assert (s.rdmp.K, s.rdmp.D, s.rdmp.alpha_x, s.n_basis) == (1.0, 2.0, 2.0, 1000)
     assert (s.n_demonstrations, s.n_components, s.path.dt, s.path.duration) == (5, 8, 0.01, 21.51)
@@ -124,6 +157,34 @@ def test_scenario_defaults_are_the_papers_and_yaml_is_strict():
         LoadKneeSelfPacedScenario(data="gate: {z_lim: 0.0}\n")
     with pytest.raises(ValueError, match="plant_time_step"):
         KneeSelfPacedScenario(plant_time_step=0.003)
+    for field, value in (
+        ("stage3_duration", float("inf")),
+        ("record_fps", 0.0),
+        ("knee_margin_deg", -1.0),
+        ("n_basis", 5000),
+        ("n_components", 0),
+    ):
+        with pytest.raises(ValueError, match=field):
+            KneeSelfPacedScenario(**{field: value})
+
+
+def test_fig6_draws_every_gaussian_above_the_demonstrations(run):
+    from matplotlib.patches import Polygon
+
+    from rehab_drake.analysis.self_paced import _fig6
+    from rehab_drake.learning import fit_gmr
+
+    _, r, _ = run
+    gmr = fit_gmr(r.demo_phase, r.demo_force, n_components=8, random_state=7)
+    fig = _fig6(r.demo_time, r.demo_phase[0], r.demo_force, gmr, 5.0, alpha_x=2.0, tau=float(r.meta["tau"]))
+    ax = fig.axes[0]
+    ellipses = [p for p in ax.patches if isinstance(p, Polygon)]
+    assert len(ellipses) == 8
+    assert min(p.get_zorder() for p in ellipses) > max(line.get_zorder() for line in ax.lines[:5])
+    # each ellipse sits over the demonstrations' time span
+    for p in ellipses:
+        x = p.get_xy()[:, 0]
+        assert 0.0 <= x.mean() <= r.demo_time[-1]
 
 
 def test_builder_rejects_bad_stages():

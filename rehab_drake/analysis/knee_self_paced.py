@@ -26,7 +26,7 @@ class KneeSelfPacedMetrics:
     check_reversals: reversals in that run (must be 0).
     attempts: forward-to-backward reversals in stage 3.
     peak_z: largest stage-3 z-score.
-    fall_times, rise_times: durations of nu from 1 to -1 and back (s).
+    fall_times, rise_times: durations of nu from 0.95 to -0.95 and back (s).
     knee_limit_deg, knee_min_deg: the impairment's limit and the least knee flexion in
         stage 3; knee_overshoot_deg = limit - min (how far the knee was pushed past it).
     phase_went_back: the phase rose (went back) and then fell (forward) again.
@@ -78,7 +78,7 @@ def MeasureKneeSelfPaced(r) -> KneeSelfPacedMetrics:
         knee_min_deg=knee_min,
         knee_overshoot_deg=limit - knee_min,
         phase_went_back=went_back,
-        max_gap=float(max(np.max(r.demo_gap), np.max(r.gap))),
+        max_gap=float(max(np.max(r.demo_gap), np.max(r.gap), np.max(r.check_gap) if has_check else 0.0)),
         nan_signals=tuple(r.has_nan()),
     )
 
@@ -91,7 +91,14 @@ def WriteKneeSelfPacedFigures(r, gmr, out) -> list:
     return [
         plot_fig5_tracking(r.demo_time, r.path_pose[:n_t], r.demo_pose[0], out / "fig5_tracking.png"),
         plot_fig6_demonstrations(
-            r.demo_time, r.demo_phase[0], r.demo_force, gmr, z_lim, out / "fig6_demonstrations.png"
+            r.demo_time,
+            r.demo_phase[0],
+            r.demo_force,
+            gmr,
+            z_lim,
+            out / "fig6_demonstrations.png",
+            alpha_x=float(r.meta["alpha_x"]),
+            tau=float(r.meta["tau"]),
         ),
         plot_fig7_stage3(
             r.time,
@@ -142,7 +149,8 @@ def FormatKneeSelfPacedSummary(r, m: KneeSelfPacedMetrics, files) -> str:
     fall = f"{max(m.fall_times):.2f} s" if m.fall_times else "-"
     rise = f"{min(m.rise_times):.2f} s" if m.rise_times else "-"
     lines.append(
-        f"  stage 3: {m.attempts} reversals, peak z {m.peak_z:.1f}; nu 1 -> -1 in {fall}, -1 -> 1 in {rise}"
+        f"  stage 3: {m.attempts} reversals, peak z {m.peak_z:.1f}; nu 0.95 -> -0.95 in {fall}, "
+        f"back in {rise}"
     )
     lines.append(
         f"  knee: limit {m.knee_limit_deg:.1f} deg flexion, least {m.knee_min_deg:.1f} deg "
@@ -151,6 +159,11 @@ def FormatKneeSelfPacedSummary(r, m: KneeSelfPacedMetrics, files) -> str:
     )
     lines.append(
         f"  loop-closure gap: max {1e6 * m.max_gap:.2f} um; NaN in logs: {', '.join(m.nan_signals) or 'none'}"
+    )
+    faults = int(r.gate_faults[-1]) + (int(r.check_gate_faults[-1]) if "check_gate_faults" in r else 0)
+    lines.append(
+        f"  safety: {faults} non-finite force samples at the gate, {meta['nu_faults']} non-finite "
+        f"and {meta['nu_saturations']} saturated nu at the RDMP"
     )
     for f in files:
         lines.append(f"  wrote {f}")

@@ -10,6 +10,7 @@ import numpy as np  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 
 BAND = "#8fd19e"
+ELLIPSE = "#c0392b"
 FORWARD, BACKWARD = "#e8f1fb", "#fde8e8"
 
 
@@ -36,11 +37,10 @@ def _shade_directions(ax, t, nu):
         ax.axvline(t[e], color="k", lw=0.8, zorder=1)
 
 
-def plot_fig6_demonstrations(demo_time, demo_phase, demo_force, gmr, z_lim, path, alpha_x=2.0):
-    """Fig. 6: a) the force demonstrations over time with the GMR mean, the z_lim sigma band
-    and the Gaussians as ellipses (mapped from phase to time); b) the phase over time."""
+def _fig6(demo_time, demo_phase, demo_force, gmr, z_lim, alpha_x=2.0, tau=None):
+    """The figure of plot_fig6_demonstrations, returned unsaved (for tests)."""
     demo_time, demo_phase = np.asarray(demo_time), np.asarray(demo_phase)
-    tau = demo_time[-1]
+    tau = demo_time[-1] if tau is None else tau
     fig, (ax, bx) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True, height_ratios=[2.2, 1])
     mu, sigma = gmr.predict(demo_phase)
     ax.fill_between(
@@ -52,7 +52,9 @@ def plot_fig6_demonstrations(demo_time, demo_phase, demo_force, gmr, z_lim, path
         label=rf"$\mu_F \pm z_{{lim}}\sigma_F$ ($z_{{lim}}$ = {z_lim:g})",
     )
     for i, f in enumerate(np.atleast_2d(demo_force)):
-        ax.plot(demo_time, f, lw=0.8, alpha=0.8, label="demonstrations" if i == 0 else None)
+        ax.plot(
+            demo_time, f, lw=0.6, alpha=0.55, color=f"C{i % 10}", label="demonstrations" if i == 0 else None
+        )
     ax.plot(demo_time, mu, "k", lw=1.6, label=r"GMR mean $\mu_F$")
     gm = gmr.mixture
     angles = np.linspace(0, 2 * np.pi, 80)
@@ -61,8 +63,9 @@ def plot_fig6_demonstrations(demo_time, demo_phase, demo_force, gmr, z_lim, path
         pts = m + (vecs @ (np.sqrt(vals)[:, None] * np.vstack([np.cos(angles), np.sin(angles)]))).T
         pts = pts[pts[:, 0] > 0]
         xy = np.column_stack([_phase_to_time(pts[:, 0], tau, alpha_x), pts[:, 1]])
-        ax.add_patch(Polygon(xy, closed=True, fill=False, ec="#7a3db8", lw=1.2))
-    ax.plot([], [], color="#7a3db8", label="Gaussians (1 sigma)")
+        ax.add_patch(Polygon(xy, closed=True, fill=False, ec=ELLIPSE, lw=2.0, zorder=5))
+        ax.plot(*xy.mean(axis=0), "+", color=ELLIPSE, ms=8, mew=2, zorder=5)
+    ax.plot([], [], color=ELLIPSE, lw=2, label="Gaussians (1 sigma, phase mapped to time)")
     ax.set_ylabel("F (N)")
     ax.set_title("a) Force demonstrations (stage 1) and GMR (stage 2)")
     ax.legend(loc="upper left", fontsize=8)
@@ -71,7 +74,14 @@ def plot_fig6_demonstrations(demo_time, demo_phase, demo_force, gmr, z_lim, path
     bx.set_xlabel("t (s)")
     bx.set_title("b) Phase")
     fig.tight_layout()
-    return _save(fig, path)
+    return fig
+
+
+def plot_fig6_demonstrations(demo_time, demo_phase, demo_force, gmr, z_lim, path, alpha_x=2.0, tau=None):
+    """Fig. 6: a) the force demonstrations over time with the GMR mean, the z_lim sigma band
+    and the Gaussians as ellipses (mapped from phase to time with the canonical system's
+    alpha_x and tau, default the demonstration's length); b) the phase over time."""
+    return _save(_fig6(demo_time, demo_phase, demo_force, gmr, z_lim, alpha_x, tau), path)
 
 
 def plot_fig5_tracking(time, pose_ref, pose_meas, path):

@@ -32,6 +32,7 @@ from rehab_drake.limbs.leg import LegParams, SetLegStaticPosture
 from rehab_drake.models.kinematics.lower_limb_pr4 import (
     LoopClosureBodies,
     LoopClosureGapsFromPoses,
+    LowerLimbPr4Kinematics,
     PoseFromTransform,
 )
 from rehab_drake.systems import (
@@ -42,6 +43,7 @@ from rehab_drake.systems import (
     RepresentativeForce,
     ReversibleDmp,
 )
+from rehab_drake.systems.force_sensing import RepresentativeForceOf
 from rehab_drake.systems.joint_control import AddJointPid, JointPidParams
 
 SCENARIO_FILE = Path(__file__).resolve().parents[1] / "scenarios" / "knee_self_paced.yaml"
@@ -59,12 +61,18 @@ class KneeSelfPacedScenario:
         path: the knee-extension path in platform coordinates (21.51 s, T_s = 10 ms).
         rdmp: K = 1, D = 2, alpha_x = 2, T_s = 10 ms.
         n_basis: RDMP kernels N = 1000.
-        gate: z_lim = 5, c1..c4 = 0.05, 0.01, 0.005, 0.001, nu_0 = 1.
+        gate: z_lim = 5, c1..c4 = 0.05, 0.01, 0.005, 0.001, nu_0 = 1, and the one-sided
+            rule (z > z_lim) of the paper's authors' code. The rule as printed (|z| >= z_lim)
+            is unsafe on a robot: when the force falls far below the band (the leg lets go,
+            the strap slackens), -c2 (z - z_lim) is a large positive step and eq. 21 drives
+            the exercise from full backward to full forward in about 0.1 s.
         n_demonstrations: healthy demonstrations n = 5 (stage 1).
         n_components: Gaussians M = 8 (stage 2).
-        leg: the patient (seed, tone variation) and the impairment (knee range limit and
-            stiffness); stage 1 uses it healthy, stage 3 impaired. l_eq (foot length, foot
-            width, tibia length) comes from it.
+        leg: the patient (seed 7, tone variation) and the impairment (knee range limit 62
+            deg, strap stiffness 300 N m/rad: the force leaves the band with a peak z near
+            13, the paper's about 15); stage 1 uses it healthy with each trial's tone, stage 3
+            impaired with the patient's mean tone (the impairment is the only difference).
+            l_eq (foot length, foot width, tibia length) comes from it.
         sensor: the force/torque sensor (start-up tare, the lab's noise).
         pid: the joint PID of the robot. The lab's gains (JointPidParams' defaults) let the
             modelled robot sag 20 mm under the leg at the start (kp = 27 kN/m on the UPS
@@ -73,8 +81,9 @@ class KneeSelfPacedScenario:
             20 kN s/m, ki = 1 MN/(m s): a 1 s integral time), so the platform tracks within
             0.4 mm, as Fig. 5 shows the real robot doing.
         plant_time_step: the discrete plant's step, s. 10 ms (one step per control
-            sample): loop gap below 4e-6 m with the impaired leg, and 30x real time for the
-            whole experiment (5 ms: 1e-6 m, 25x; benchmarks/bench_knee_self_paced.py).
+            sample): loop gap below 4e-6 m with the impaired leg; measured here 31x real
+            time for the whole experiment with its fits and post-processing, 36x for the
+            simulations alone (5 ms: 1e-6 m, 20x; benchmarks/bench_knee_self_paced.py).
         discrete_contact_approximation: the plant's discrete solver: "sap", "similar" or
             "lagged" (all SAP-based: they take the closed chains' constraints and make the
             PD implicit; the model has no contact, so they give the same motion, "similar"
@@ -93,10 +102,10 @@ class KneeSelfPacedScenario:
     path: KneeExtensionPathParams = KneeExtensionPathParams()
     rdmp: RdmpParams = RdmpParams()
     n_basis: int = 1000
-    gate: GateParams = GateParams()
+    gate: GateParams = GateParams(one_sided=True)
     n_demonstrations: int = 5
     n_components: int = 8
-    leg: LegParams = LegParams()
+    leg: LegParams = LegParams(patient_seed=7, impairment_stiffness=300.0)
     sensor: ForceTorqueSensorParams = ForceTorqueSensorParams(
         tare=True, tare_samples=10, tare_start=0.0, noise_std=tuple(SENSOR_NOISE_STD)
     )
@@ -129,12 +138,17 @@ class KneeSelfPacedScenario:
             )
         if not self.n_demonstrations >= 2:
             raise ValueError(f"n_demonstrations must be >= 2, got {self.n_demonstrations}")
-        if not self.stage3_duration > 0:
-            raise ValueError(f"stage3_duration must be > 0 s, got {self.stage3_duration}")
-        if not self.knee_margin_deg >= 0:
-            raise ValueError(f"knee_margin_deg must be >= 0, got {self.knee_margin_deg}")
-        if not self.record_fps > 0:
-            raise ValueError(f"record_fps must be > 0, got {self.record_fps}")
+        if not self.n_components >= 1:
+            raise ValueError(f"n_components must be >= 1, got {self.n_components}")
+        samples = int(round(self.path.duration / self.path.dt)) + 1
+        if not 2 <= self.n_basis <= samples:
+            raise ValueError(f"n_basis must be in [2, {samples}] (the path's samples), got {self.n_basis}")
+        if not (math.isfinite(self.stage3_duration) and 0 < self.stage3_duration <= 3600):
+            raise ValueError(f"stage3_duration must be in (0, 3600] s, got {self.stage3_duration}")
+        if not (math.isfinite(self.knee_margin_deg) and 0 <= self.knee_margin_deg <= 90):
+            raise ValueError(f"knee_margin_deg must be in [0, 90] deg, got {self.knee_margin_deg}")
+        if not (math.isfinite(self.record_fps) and 0 < self.record_fps <= 120):
+            raise ValueError(f"record_fps must be in (0, 120] frames/s, got {self.record_fps}")
 
 
 def LoadKneeSelfPacedScenario(filename=SCENARIO_FILE, data=None) -> KneeSelfPacedScenario:
@@ -208,7 +222,6 @@ def MakeKneeSelfPacedDiagram(
         "phase": dmp.GetOutputPort("phase"),
         "q_ref": dmp.GetOutputPort("position"),
         "nu": nu,
-        "force": force.GetOutputPort("force"),
         "wrench": station.sensor.GetOutputPort("wrench"),
         "plant_state": plant.get_state_output_port(),
     }
@@ -223,7 +236,7 @@ def MakeKneeSelfPacedDiagram(
     if meshcat is not None:
         from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, Role
 
-        from rehab_drake.diagrams.recording import ForceArrow
+        from rehab_drake.diagrams.recording import ForceArrow, SetCamera
 
         MeshcatVisualizer.AddToBuilder(
             b,
@@ -244,7 +257,7 @@ def MakeKneeSelfPacedDiagram(
         )
         b.Connect(station.sensor.GetOutputPort("wrench"), arrow.GetInputPort("wrench"))
         b.Connect(plant.get_body_poses_output_port(), arrow.GetInputPort("body_poses"))
-        meshcat.SetCameraPose(np.array([-0.05, -1.15, 1.2]), np.array([-0.2, 0.0, 0.85]))
+        SetCamera(meshcat, [-0.05, -1.15, 1.2], [-0.2, 0.0, 0.85])
     return KneeSelfPacedDiagram(b.Build(), station, dmp, gate, loggers)
 
 
@@ -278,14 +291,21 @@ class _Progress:
         sys.stderr.flush()
 
 
-def _simulate(built: KneeSelfPacedDiagram, duration, tone, progress, meshcat=None, fps=30.0):
-    """Runs one trial from the leg's static posture under ``tone``; returns (logs, wall s).
+#: Noise-table samples between two trials' noise (more than a trial's 100 Hz samples).
+_NOISE_SAMPLES_PER_TRIAL = 8192
 
-    ``logs`` maps each logger's name to its samples, shape (T, size), and "time" to (T,).
-    """
+
+def _simulate(built: KneeSelfPacedDiagram, duration, tone, trial, progress, meshcat=None, fps=30.0):
+    """Runs trial number ``trial`` from the leg's static posture under ``tone``, with that
+    trial's own sensor noise. Returns (logs, wall s, counts): ``logs`` maps each logger's name
+    to its samples, shape (T, size), and "time" to (T,); ``counts`` the RDMP's saturated
+    and non-finite relative velocities."""
     simulator = Simulator(built.diagram)
     root = simulator.get_mutable_context()
     station = built.station
+    station.sensor.SetNoiseStart(
+        station.sensor.GetMyMutableContextFromRoot(root), trial * _NOISE_SAMPLES_PER_TRIAL
+    )
     station.passive_torques.SetTone(root, tone)
     plant_context = station.plant.GetMyMutableContextFromRoot(root)
     SetLegStaticPosture(station.plant, plant_context, station.leg, tone)
@@ -307,7 +327,15 @@ def _simulate(built: KneeSelfPacedDiagram, duration, tone, progress, meshcat=Non
         log = logger.FindLog(root)
         logs["time"] = log.sample_times()
         logs[name] = log.data().T.copy()
-    return logs, wall
+    # the force scalar of every logged wrench, as RepresentativeForce computes it for the gate
+    # (computed here rather than logged: one Python callback less per control step)
+    logs["force"] = RepresentativeForceOf(logs["wrench"], station.leg.params.l_eq)[:, None]
+    dmp_context = built.dmp.GetMyContextFromRoot(root)
+    counts = dict(
+        nu_saturations=built.dmp.saturation_count(dmp_context),
+        nu_faults=built.dmp.fault_count(dmp_context),
+    )
+    return logs, wall, counts
 
 
 def _robot_signals(station, plant_states):
@@ -328,24 +356,34 @@ def _robot_signals(station, plant_states):
 def RunKneeSelfPaced(scenario: KneeSelfPacedScenario = None, meshcat=None, progress: bool = False):
     """Runs stages 1-3 (and the healthy check); returns (results, gmr, rdmp_model).
 
-    ``results`` (a Results) holds, per stage, every logged signal: ``demo_*`` arrays of shape
-    (n, T, ...) for stage 1, ``check_*`` for the healthy run through the gate, and the
-    stage-3 signals without prefix; ``meta`` holds the stage wall times. With ``meshcat``,
-    stage 3 is recorded (call ``SaveRecording`` after).
+    ``results`` (a Results; ``results.save(path)`` writes the .npz) holds every logged
+    signal: ``demo_*`` arrays of shape (n, T, ...) for stage 1, ``check_*`` for the healthy
+    run through the gate, and the stage-3 signals without prefix; ``meta`` holds the stage
+    wall times and the safety counts. With ``meshcat``, stage 3 is recorded (call
+    ``SaveRecording`` after).
     """
     scenario = LoadKneeSelfPacedScenario() if scenario is None else scenario
+    start = time.perf_counter()
+    kinematics = LowerLimbPr4Kinematics()
+    t_path, pose_path, q_path, rdmp_model = FitKneeRdmp(scenario, kinematics)
     r = Results()
+    r.meta["wall_fit_rdmp"] = time.perf_counter() - start
+    counts = dict(nu_saturations=0, nu_faults=0)
+
+    def run(built, duration, tone, trial, label, **kwargs):
+        logs, wall, c = _simulate(
+            built, duration, tone, trial, _Progress(label, duration, progress), **kwargs
+        )
+        for key, value in c.items():
+            counts[key] += value
+        return logs, wall
+
     # -- stage 1: demonstrations with the healthy leg, nu = 1 ------------------------------
-    t_path, pose_path, q_path, rdmp_model = _rdmp_for(scenario)
     built = MakeKneeSelfPacedDiagram(scenario, "demonstration", rdmp_model)
     duration = t_path[-1]
-    demos = []
-    wall1 = 0.0
+    demos, wall1 = [], 0.0
     for k in range(scenario.n_demonstrations):
-        tone = scenario.leg.trial_tone(k)
-        logs, wall = _simulate(
-            built, duration, tone, _Progress(f"stage 1: demonstration {k + 1}", duration, progress)
-        )
+        logs, wall = run(built, duration, scenario.leg.trial_tone(k), k, f"stage 1: demonstration {k + 1}")
         wall1 += wall
         demos.append(logs)
     T = min(len(d["time"]) for d in demos)
@@ -367,45 +405,43 @@ def RunKneeSelfPaced(scenario: KneeSelfPacedScenario = None, meshcat=None, progr
         n_components=scenario.n_components,
         random_state=scenario.leg.patient_seed,
     )
-    wall2 = time.perf_counter() - start
-    walls = dict(wall_stage1=wall1, wall_stage2=wall2)
+    r.meta.update(wall_stage1=wall1, wall_stage2=time.perf_counter() - start)
     # -- healthy check: a sixth healthy trial through the gate -----------------------------
+    trial = scenario.n_demonstrations
     if scenario.healthy_check:
         built = MakeKneeSelfPacedDiagram(scenario, "reproduction", rdmp_model, gmr, impaired=False)
-        logs, wall = _simulate(
-            built,
-            duration,
-            scenario.leg.trial_tone(scenario.n_demonstrations),
-            _Progress("healthy check through gate", duration, progress),
+        logs, r.meta["wall_check"] = run(
+            built, duration, scenario.leg.trial_tone(trial), trial, "healthy check through gate"
         )
-        walls["wall_check"] = wall
         r["check_time"] = logs["time"]
-        for key in ("phase", "nu", "z", "force"):
+        for key in ("phase", "nu", "z", "force", "gate_faults"):
             r[f"check_{key}"] = logs[key][:, 0]
+        r["check_gap"] = _robot_signals(built.station, logs["plant_state"])[1]
     # -- stage 3: the impaired leg drives the exercise -------------------------------------
     built = MakeKneeSelfPacedDiagram(
         scenario, "reproduction", rdmp_model, gmr, impaired=True, meshcat=meshcat
     )
-    tone = dc.replace(scenario.leg, impaired=True).trial_tone(scenario.n_demonstrations + 1)
-    logs, wall3 = _simulate(
+    tone = dc.replace(scenario.leg, impaired=True).trial_tone()
+    logs, r.meta["wall_stage3"] = run(
         built,
         scenario.stage3_duration,
         tone,
-        _Progress("stage 3: impaired leg", scenario.stage3_duration, progress),
+        trial + 1,
+        "stage 3: impaired leg",
         meshcat=meshcat,
         fps=scenario.record_fps,
     )
-    walls["wall_stage3"] = wall3
+    start = time.perf_counter()
     r["time"] = logs["time"]
     for key in ("phase", "nu", "z", "force", "gate_faults"):
         r[key] = logs[key][:, 0]
     r["mu"], r["sigma"] = logs["expected_force"][:, 0], logs["expected_force"][:, 1]
     r["wrench"], r["q_ref"] = logs["wrench"], logs["q_ref"]
     r["pose"], r["gap"], r["leg"] = _robot_signals(built.station, logs["plant_state"])
-    nq = built.station.plant.num_positions()
-    r["pose_ref"] = built.station.kinematics.forward(logs["q_ref"], pose_guess=r["pose"])
-    r["plant_q"] = logs["plant_state"][:, :nq]
-    r.meta.update(walls)
+    r["pose_ref"] = kinematics.forward(logs["q_ref"], pose_guess=r["pose"])
+    r["plant_q"] = logs["plant_state"][:, : built.station.plant.num_positions()]
+    r.meta["wall_post"] = time.perf_counter() - start
+    r.meta.update(counts)
     r.meta.update(
         z_lim=scenario.gate.z_lim,
         one_sided=scenario.gate.one_sided,
@@ -414,18 +450,7 @@ def RunKneeSelfPaced(scenario: KneeSelfPacedScenario = None, meshcat=None, progr
         x_f=rdmp_model.xf,
         stage3_duration=scenario.stage3_duration,
         demo_duration=float(duration),
+        alpha_x=rdmp_model.alpha_x,
+        tau=rdmp_model.duration,
     )
     return r, gmr, rdmp_model
-
-
-_RDMP_CACHE = {}
-
-
-def _rdmp_for(scenario):
-    """FitKneeRdmp for the scenario's path and RDMP settings, fitted once per setting."""
-    from rehab_drake.models.kinematics.lower_limb_pr4 import LowerLimbPr4Kinematics
-
-    key = (scenario.path, scenario.n_basis, scenario.rdmp.alpha_x)
-    if key not in _RDMP_CACHE:
-        _RDMP_CACHE[key] = FitKneeRdmp(scenario, LowerLimbPr4Kinematics())
-    return _RDMP_CACHE[key]

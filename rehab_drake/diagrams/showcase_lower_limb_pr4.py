@@ -117,12 +117,17 @@ def KneePathJointTrajectory(
     hold_s: float = 1.5,
     back_and_forth: bool = False,
     ramp_s: float = 2.0,
+    path: typing.Optional[KneeExtensionPathParams] = None,
 ):
     """Joint trajectory q(t) (PiecewisePolynomial, 4 rows) of the knee-extension path
-    (``rehab_drake.exercises``), sampled every 10 ms and interpolated shape-preserving (C1);
-    optionally returning."""
+    (``rehab_drake.exercises``; ``path``, else the default path with the given duration,
+    hold and ramp), sampled every 10 ms and interpolated shape-preserving (C1); optionally
+    returning."""
+    if path is None:
+        path = KneeExtensionPathParams(duration=duration_s, hold=hold_s, ramp=ramp_s)
+    duration_s = path.duration
     ts = np.arange(0.0, duration_s + 1e-9, 0.01)
-    poses = KneeExtensionPose(ts, KneeExtensionPathParams(duration=duration_s, hold=hold_s, ramp=ramp_s))
+    poses = KneeExtensionPose(ts, path)
     if back_and_forth:
         ts = np.concatenate([ts, ts[1:] + duration_s])
         poses = np.concatenate([poses, poses[::-1][1:]])

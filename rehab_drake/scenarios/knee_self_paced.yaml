@@ -10,7 +10,9 @@ path:
   dt: 0.01                 # T_s
 rdmp: {K: 1.0, D: 2.0, alpha_x: 2.0, time_step: 0.01}
 n_basis: 1000              # N
-gate: {z_lim: 5.0, c1: 0.05, c2: 0.01, c3: 0.005, c4: 0.001, nu0: 1.0, one_sided: false}
+# one_sided: the authors' code reverses only for z > z_lim; eq. 21 as printed (|z| >= z_lim)
+# would drive the exercise forward at full speed when the force falls far below the band.
+gate: {z_lim: 5.0, c1: 0.05, c2: 0.01, c3: 0.005, c4: 0.001, nu0: 1.0, one_sided: true}
 n_demonstrations: 5        # n
 n_components: 8            # M
 leg:

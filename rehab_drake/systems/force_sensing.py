@@ -7,7 +7,7 @@ import typing
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialForce
-from pydrake.systems.framework import LeafSystem, LeafSystem_
+from pydrake.systems.framework import BasicVector, LeafSystem, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 #: Length of the precomputed noise table of ForceTorqueSensor (samples): the noise repeats
@@ -74,6 +74,25 @@ class _Tare:
         return context.get_discrete_state(self.group).get_value()[6] >= self.samples
 
 
+def EquivalentForceMap(l_eq_x: float, l_eq_y: float, l_eq_z: float) -> np.ndarray:
+    """The 6x6 map from a wrench [Mx, My, Mz, Fx, Fy, Fz] to [Fx, Fy, Fz, F_eqx, F_eqy,
+    F_eqz] with F_eqx = My / l_eq_z, F_eqy = Mz / l_eq_x, F_eqz = Mx / l_eq_y (paper 000,
+    section IV-B (i))."""
+    scale = np.zeros((6, 6))
+    scale[0, 3] = scale[1, 4] = scale[2, 5] = 1.0
+    scale[3, 1] = 1.0 / l_eq_z
+    scale[4, 2] = 1.0 / l_eq_x
+    scale[5, 0] = 1.0 / l_eq_y
+    return scale
+
+
+def RepresentativeForceOf(wrenches, l_eq) -> np.ndarray:
+    """The representative force of RepresentativeForce (no tare) for wrenches (..., 6): the
+    norm of EquivalentForceMap(*l_eq) @ wrench (section IV-B (ii)); for logged data."""
+    v = np.asarray(wrenches, float) @ EquivalentForceMap(*l_eq).T
+    return np.sqrt(np.einsum("...i,...i->...", v, v))
+
+
 @TemplateSystem.define("RepresentativeForce_")
 def RepresentativeForce_(T):
     class Impl(LeafSystem_[T]):
@@ -134,13 +153,7 @@ def RepresentativeForce_(T):
             tare_start = time_step if tare_start is None else tare_start
             _check_tare(tare_samples, tare_start)
             self._args = (l_eq_x, l_eq_y, l_eq_z, bool(tare), time_step, tare_samples, tare_start)
-            # [tau_x, tau_y, tau_z, f_x, f_y, f_z] -> [Fx, Fy, Fz, My/lz, Mz/lx, Mx/ly]
-            scale = np.zeros((6, 6))
-            scale[0, 3] = scale[1, 4] = scale[2, 5] = 1.0
-            scale[3, 1] = 1.0 / l_eq_z
-            scale[4, 2] = 1.0 / l_eq_x
-            scale[5, 0] = 1.0 / l_eq_y
-            self._scale = scale
+            self._scale = EquivalentForceMap(l_eq_x, l_eq_y, l_eq_z)
             self._wrench = self.DeclareVectorInputPort("wrench", 6)
             self._tare = None
             if tare:
@@ -238,9 +251,11 @@ class ForceTorqueSensor(LeafSystem):
     exerts on the parent side (the robot), -F_CJc_Jc: about Jc's origin, expressed in Jc,
     in SpatialForce order [Mx, My, Mz, Fx, Fy, Fz]. With the limb hanging still on the
     sensor it reads the limb's weight share along gravity, as a real sensor under the load.
-    Then, in order: the start-up bias is removed (``tare``), noise is added (a table of
-    131072 samples drawn once from ``seed``, indexed by the sample count, so runs repeat and
-    each context draws the same sequence) and the first-order filter runs. The output is
+    Then, in order: noise is added (a table of 131072 samples drawn once from ``seed``,
+    indexed by the sample count from the context's ``noise_start``, a numeric parameter:
+    runs repeat, and ``SetNoiseStart`` gives trials their own noise), the start-up bias of
+    the noisy readings is removed (``tare``, as a real sensor is calibrated) and the
+    first-order filter runs. The output is
     state: it lags the plant by at most one sample, like a sampled sensor, and forms no
     algebraic loop.
 
@@ -271,6 +286,7 @@ class ForceTorqueSensor(LeafSystem):
             rng = np.random.default_rng(params.seed)
             self._noise = rng.standard_normal((_NOISE_TABLE, 6)) * np.asarray(params.noise_std)
         self._count = int(self.DeclareDiscreteState(1))
+        self._noise_start = self.DeclareNumericParameter(BasicVector([0.0]))
         wrench = self.DeclareDiscreteState(6)
         self._wrench = int(wrench)
         self.DeclarePeriodicDiscreteUpdateEvent(
@@ -283,18 +299,25 @@ class ForceTorqueSensor(LeafSystem):
         return self._params
 
     def _sample(self, context, discrete_state):
-        raw = -self._reactions.Eval(context)[self._joint_index].get_coeffs()  # [tau; f]
-        w = raw
-        if self._tare is not None:
-            w = raw - self._tare.accumulate(context, discrete_state, raw)
-        k = int(context.get_discrete_state(self._count).get_value()[0])
+        w = -self._reactions.Eval(context)[self._joint_index].get_coeffs()  # [tau; f]
+        k = int(context.get_discrete_state(self._count).GetAtIndex(0))
         if self._noise is not None:
-            w = w + self._noise[k % _NOISE_TABLE]
+            start = int(context.get_numeric_parameter(self._noise_start).GetAtIndex(0))
+            w = w + self._noise[(start + k) % _NOISE_TABLE]
+        if self._tare is not None:
+            w = w - self._tare.accumulate(context, discrete_state, w)
         if self._alpha:
             prev = context.get_discrete_state(self._wrench).get_value()
             w = self._alpha * prev + (1.0 - self._alpha) * w if k > 0 else w
         discrete_state.set_value(self._wrench, w)
         discrete_state.set_value(self._count, [k + 1.0])
+
+    def SetNoiseStart(self, context, start: int) -> None:
+        """Starts this context's noise at sample ``start`` of the table (>= 0), so trials
+        run in separate contexts get separate noise (e.g. start = trial x samples per trial)."""
+        if not (isinstance(start, (int, np.integer)) and start >= 0):
+            raise ValueError(f"start must be an integer >= 0, got {start}")
+        context.get_mutable_numeric_parameter(self._noise_start).SetAtIndex(0, float(start))
 
     def tare_done(self, context) -> bool:
         """True once the bias holds all its samples (always True without tare)."""
