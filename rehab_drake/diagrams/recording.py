@@ -1,5 +1,6 @@
 """Meshcat recordings saved as standalone HTML files (Drake's own ``Meshcat``)."""
 
+import logging
 from pathlib import Path
 
 import numpy as np
@@ -10,8 +11,18 @@ from pydrake.systems.framework import LeafSystem
 
 
 def MakeMeshcat() -> Meshcat:
-    """A Meshcat server for recording headless (no browser needed)."""
-    return Meshcat()
+    """A Meshcat server for recording headless (no browser needed).
+
+    Drake's "Meshcat listening for connections" message is silenced: the recordings here are
+    saved as files (``SaveRecording``), nothing is shown live.
+    """
+    logger = logging.getLogger("drake")
+    level = logger.level
+    logger.setLevel(logging.WARNING)
+    try:
+        return Meshcat()
+    finally:
+        logger.setLevel(level)
 
 
 def SetCamera(meshcat: Meshcat, p_WCamera, p_WTarget) -> None:

@@ -24,7 +24,7 @@ class GateParams:
         fault_excess: z-score excess over z_lim assumed for a sample whose force or phase is
             not finite (>= 0). Such a sample is abnormal: the reversal branch runs with
             z = z_lim + fault_excess, so nu heads back about as fast as for a real excess
-            of that size (the default 5 turns nu from 1 to -1 in about 0.8 s).
+            of that size (the default 5 turns nu from 1 to -1 in 0.32 s).
         sigma_floor: smallest sigma_F used in eq. 20, N (> 0): a GMR whose conditional
             spread collapses somewhere (few demonstrations agreeing exactly) cannot turn
             sensor noise into an enormous z.

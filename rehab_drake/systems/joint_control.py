@@ -71,8 +71,9 @@ class JointPidIntegral(LeafSystem):
     PD into the actuation port would not); this system adds the integral part as the
     plant's feed-forward actuation. Every ``time_step`` the error of the actuated joints
     (``position_indices`` into ``plant_state``) is integrated; each joint's integral action
-    stays within ``integral_limit`` (conditional integration). A non-finite desired or
-    measured position leaves the integral as it was (never NaN on the actuators).
+    is clamped to ``integral_limit`` (anti-windup by clamping the accumulator, so it never
+    holds more than the limit). A non-finite desired or measured position leaves the
+    integral as it was (never NaN on the actuators).
 
     Args:
         position_indices: indices of the actuated joints' positions in the plant state.
