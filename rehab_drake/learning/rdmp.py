@@ -193,10 +193,13 @@ class RdmpModel:
         iv = self._inv_var[sl]
         s = d * iv
         g = np.empty((3, s.size))
-        psi = np.exp(np.multiply(d, s, out=g[0]) * -0.5, out=g[0])
-        sp = np.multiply(s, psi, out=g[1])  # -dPsi/dx
-        np.multiply(s, sp, out=g[2])
-        g[2] -= iv * psi  # d2Psi/dx2
+        g0, g1, g2 = g
+        np.multiply(d, s, out=g0)
+        g0 *= -0.5
+        psi = np.exp(g0, out=g0)
+        np.multiply(s, psi, out=g1)  # -dPsi/dx
+        np.multiply(s, g1, out=g2)
+        g2 -= iv * psi  # d2Psi/dx2
         r = g @ wext[sl]
         b, b1, b2 = r[:, 0].tolist()  # b1 = -dB/dx
         if not b > 1e-200:
@@ -215,12 +218,18 @@ class RdmpModel:
         m21 = -2.0 * b1 * ib2
         xd2 = xdot * xdot
         m = np.array(
-            [
-                [ib, 0.0, 0.0],
-                [xdot * b1 * ib2, -xdot * ib, 0.0],
-                [xddot * b1 * ib2 + xd2 * m20, xd2 * m21 - xddot * ib, xd2 * ib],
-            ]
-        )
+            (
+                ib,
+                0.0,
+                0.0,
+                xdot * b1 * ib2,
+                -xdot * ib,
+                0.0,
+                xddot * b1 * ib2 + xd2 * m20,
+                xd2 * m21 - xddot * ib,
+                xd2 * ib,
+            )
+        ).reshape(3, 3)  # a flat tuple converts faster than nested lists
         return m @ r[:, 1:]
 
     def _evaluate_batch(self, x):
