@@ -33,11 +33,7 @@ def _knee(args) -> int:
 
 def _synthetic(args) -> int:
     from rehab_drake.analysis.metrics import CountExceedances, CountReversals, TransitionTimes
-    from rehab_drake.analysis.self_paced import (
-        plot_fig6_demonstrations,
-        plot_fig7_stage3,
-        plot_fig8_stage3_motion,
-    )
+    from rehab_drake.analysis.self_paced import WriteSelfPacedFigures
     from rehab_drake.diagrams.self_paced_demo import LoadSelfPacedDemoScenario, RunSelfPacedDemo
 
     scenario = LoadSelfPacedDemoScenario(filename=args.scenario)
@@ -46,31 +42,10 @@ def _synthetic(args) -> int:
     r, gmr = RunSelfPacedDemo(scenario)
     wall = time.perf_counter() - start
     z_lim = scenario.gate.z_lim
-    files = [
-        r.save(out / "results.npz"),
-        plot_fig6_demonstrations(
-            r.demo_time,
-            r.demo_phase,
-            r.demo_force,
-            gmr,
-            z_lim,
-            out / "fig6_demonstrations.png",
-            alpha_x=scenario.rdmp.alpha_x,
-        ),
-        plot_fig7_stage3(
-            r.time,
-            r.force,
-            r.mu,
-            r.sigma,
-            r.z,
-            z_lim,
-            r.phase,
-            r.nu,
-            out / "fig7_stage3.png",
-            one_sided=scenario.gate.one_sided,
-        ),
-        plot_fig8_stage3_motion(r.time, r.nu, out / "fig8_nu.png"),
-    ]
+    files = [r.save(out / "results.npz")]
+    files += WriteSelfPacedFigures(
+        r, gmr, out, z_lim, one_sided=scenario.gate.one_sided, alpha_x=scenario.rdmp.alpha_x
+    )
     falls, rises = TransitionTimes(r.time, r.nu)
     print("rehab_drake: reversible DMP + GMR z-score gate + synthetic impaired limb (no robot)")
     print(f"  simulated {scenario.duration:.1f} s in {wall:.2f} s wall")

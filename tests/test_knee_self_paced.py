@@ -87,6 +87,7 @@ def test_figures_and_recording_are_written(run):
 
 
 def test_a_shortened_scenario_file_runs_through_the_same_path(tmp_path, capsys):
+    """The CLI with --scenario FILE, shortened; its summary and its progress lines."""
     scenario = tmp_path / "short.yaml"
     scenario.write_text(
         "n_demonstrations: 2\nhealthy_check: false\nstage3_duration: 2.0\nn_basis: 400\n"
@@ -102,7 +103,6 @@ def test_a_shortened_scenario_file_runs_through_the_same_path(tmp_path, capsys):
                 "--out",
                 str(tmp_path),
                 "--no-record",
-                "--quiet",
             ]
         )
         == 0
@@ -111,33 +111,11 @@ def test_a_shortened_scenario_file_runs_through_the_same_path(tmp_path, capsys):
     assert r.demo_force.shape == (2, 801)
     assert r.time[-1] == pytest.approx(2.0, abs=0.011)
     assert not (tmp_path / "knee_self_paced" / "stage3_recording.html").exists()
-    out = capsys.readouterr().out
-    assert "2 healthy demonstrations" in out and "loop-closure gap" in out
-
-
-def test_progress_is_reported_per_stage_in_logs(tmp_path, capsys):
-    scenario = tmp_path / "tiny.yaml"
-    scenario.write_text(
-        "n_demonstrations: 2\nhealthy_check: false\nstage3_duration: 1.0\nn_basis: 400\n"
-        "path: {duration: 8.0, hold: 0.5, ramp: 1.0}\n"
-    )
-    assert (
-        main(
-            [
-                "simulate",
-                "knee-self-paced",
-                "--scenario",
-                str(scenario),
-                "--out",
-                str(tmp_path),
-                "--no-record",
-            ]
-        )
-        == 0
-    )
-    err = capsys.readouterr().err
-    assert "stage 1: demonstration 2" in err and "stage 3: impaired leg" in err
-    assert "\r" not in err  # not a terminal: one line per stage
+    captured = capsys.readouterr()
+    assert "2 healthy demonstrations" in captured.out and "loop-closure gap" in captured.out
+    # progress on stderr, not a terminal here: one line per finished stage
+    assert "stage 1: demonstration 2" in captured.err and "stage 3: impaired leg" in captured.err
+    assert "\r" not in captured.err
 
 
 def test_scenario_defaults_are_the_papers_and_yaml_is_strict():

@@ -64,7 +64,7 @@ def test_scenario_yaml_rejects_unknown_fields_and_bad_values():
 def test_cli_demo_writes_figures_and_results(tmp_path, capsys):
     assert main(["simulate", "synthetic-self-paced", "--out", str(tmp_path)]) == 0
     out = tmp_path / "synthetic_self_paced"
-    for name in ("results.npz", "fig6_demonstrations.png", "fig7_stage3.png", "fig8_nu.png"):
+    for name in ("results.npz", "fig6_demonstrations.png", "fig7_stage3_force.png", "fig8_stage3_motion.png"):
         assert (out / name).stat().st_size > 10_000 or name == "results.npz"
     text = capsys.readouterr().out
     assert "reversals: 2" in text

@@ -6,12 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from rehab_drake.analysis.metrics import CountExceedances, CountReversals, TransitionTimes
-from rehab_drake.analysis.self_paced import (
-    plot_fig5_tracking,
-    plot_fig6_demonstrations,
-    plot_fig7_stage3,
-    plot_fig8_stage3_motion,
-)
+from rehab_drake.analysis.self_paced import WriteSelfPacedFigures, plot_fig5_tracking
 
 
 @dc.dataclass(frozen=True)
@@ -87,35 +82,18 @@ def WriteKneeSelfPacedFigures(r, gmr, out) -> list:
     """Figs. 5-8 of paper 000 drawn from the run, as PNG files under ``out``."""
     out = Path(out)
     n_t = r.demo_pose.shape[1]
-    z_lim = r.meta["z_lim"]
-    return [
-        plot_fig5_tracking(r.demo_time, r.path_pose[:n_t], r.demo_pose[0], out / "fig5_tracking.png"),
-        plot_fig6_demonstrations(
-            r.demo_time,
-            r.demo_phase[0],
-            r.demo_force,
-            gmr,
-            z_lim,
-            out / "fig6_demonstrations.png",
-            alpha_x=float(r.meta["alpha_x"]),
-            tau=float(r.meta["tau"]),
-        ),
-        plot_fig7_stage3(
-            r.time,
-            r.force,
-            r.mu,
-            r.sigma,
-            r.z,
-            z_lim,
-            r.phase,
-            r.nu,
-            out / "fig7_stage3_force.png",
-            one_sided=bool(r.meta["one_sided"]),
-        ),
-        plot_fig8_stage3_motion(
-            r.time, r.nu, out / "fig8_stage3_motion.png", pose_ref=r.pose_ref, pose_meas=r.pose
-        ),
-    ]
+    fig5 = plot_fig5_tracking(r.demo_time, r.path_pose[:n_t], r.demo_pose[0], out / "fig5_tracking.png")
+    return [fig5] + WriteSelfPacedFigures(
+        r,
+        gmr,
+        out,
+        r.meta["z_lim"],
+        one_sided=bool(r.meta["one_sided"]),
+        alpha_x=float(r.meta["alpha_x"]),
+        tau=float(r.meta["tau"]),
+        pose_ref=r.pose_ref,
+        pose=r.pose,
+    )
 
 
 def FormatKneeSelfPacedSummary(r, m: KneeSelfPacedMetrics, files) -> str:

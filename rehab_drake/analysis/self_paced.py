@@ -157,3 +157,41 @@ def plot_fig8_stage3_motion(time, nu, path, pose_ref=None, pose_meas=None):
     ax.set_title(("c) " if rows == 3 else "") + r"Relative velocity $\nu$")
     fig.tight_layout()
     return _save(fig, path)
+
+
+def WriteSelfPacedFigures(
+    r, gmr, out, z_lim, one_sided=False, alpha_x=2.0, tau=None, pose_ref=None, pose=None
+) -> list:
+    """Figs. 6-8 of a self-paced run under ``out``: fig6_demonstrations.png (from
+    ``r.demo_time``, ``r.demo_phase``, ``r.demo_force``), fig7_stage3_force.png and
+    fig8_stage3_motion.png (from ``r.time``, ``force``, ``mu``, ``sigma``, ``z``, ``phase``,
+    ``nu``; with ``pose_ref``/``pose``, X_m and Z_m too)."""
+    out = Path(out)
+    phase = np.asarray(r.demo_phase)
+    return [
+        plot_fig6_demonstrations(
+            r.demo_time,
+            phase[0] if phase.ndim == 2 else phase,
+            r.demo_force,
+            gmr,
+            z_lim,
+            out / "fig6_demonstrations.png",
+            alpha_x=alpha_x,
+            tau=tau,
+        ),
+        plot_fig7_stage3(
+            r.time,
+            r.force,
+            r.mu,
+            r.sigma,
+            r.z,
+            z_lim,
+            r.phase,
+            r.nu,
+            out / "fig7_stage3_force.png",
+            one_sided=one_sided,
+        ),
+        plot_fig8_stage3_motion(
+            r.time, r.nu, out / "fig8_stage3_motion.png", pose_ref=pose_ref, pose_meas=pose
+        ),
+    ]

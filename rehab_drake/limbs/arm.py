@@ -129,10 +129,15 @@ def AddElasticBand(
 
 
 class _HandleForceSource(LeafSystem):
-    """Base: reads the grip-centre state from the plant and outputs a force applied there."""
+    """Base: reads the grip-centre state from the plant and outputs a force applied there.
+
+    A subclass defines ``_force(context) -> (size,)``, the force at the grip centre (world).
+    """
 
     def __init__(self, plant, body, p_BQ, size):
         super().__init__()
+        if not callable(getattr(self, "_force", None)):
+            raise TypeError(f"{type(self).__name__} must define _force(context)")
         self._body_index = body.index()
         self._p_BQ = np.asarray(p_BQ, float).copy()
         self._size = size
@@ -157,9 +162,6 @@ class _HandleForceSource(LeafSystem):
         p_WQ = X_WB.translation() + p_BQ_W
         v_WQ = V_WB.translational() + np.cross(V_WB.rotational(), p_BQ_W)
         return p_WQ, v_WQ
-
-    def _force(self, context):  # pragma: no cover - abstract
-        raise NotImplementedError
 
     def _calc_force_port(self, context, output):
         output.SetFromVector(self._force(context))
