@@ -191,22 +191,53 @@ def test_impaired_leg_force_rises_steeply_past_its_range_and_healthy_does_not():
 
 
 def test_set_tone_changes_the_trial_in_the_context():
-    p = LegParams()
+    """The trial's tone lives in the Context: springs, damping and the impairment."""
+    p = LegParams(impaired=True)
     builder, st = _station(p)
     diagram = builder.Build()
     ctx = diagram.CreateDefaultContext()
     tone = p.trial_tone(3)
-    st.passive_torques.SetTone(ctx, tone)
+    st.SetLegTone(ctx, tone)
     np.testing.assert_allclose(
-        st.passive_torques.GetTone(st.passive_torques.GetMyContextFromRoot(ctx)), tone.vector()
+        st.passive_torques.GetTone(st.passive_torques.GetMyContextFromRoot(ctx)),
+        tone.impairment_vector(),
     )
     pctx = st.plant.GetMyContextFromRoot(ctx)
     assert st.leg.knee.GetDampingVector(pctx)[0] == pytest.approx(tone.damping[1])
-    tau = st.passive_torques.get_output_port(0).Eval(st.passive_torques.GetMyContextFromRoot(ctx))
-    assert tau.shape == (st.plant.num_velocities(),)
+    for spring, k, rest in zip(st.leg.springs, tone.stiffness, tone.rest, strict=True):
+        assert spring.GetStiffness(pctx) == pytest.approx(k)
+        assert spring.GetNominalAngle(pctx) == pytest.approx(rest)
+    # the plant's springs plus the impairment system give PassiveTorques at rest
+    from pydrake.multibody.tree import MultibodyForces
+
+    def force_elements(context):
+        forces = MultibodyForces(st.plant)
+        st.plant.CalcForceElementsContribution(context, forces)
+        return forces.generalized_forces().copy()
+
+    pctx = st.plant.GetMyMutableContextFromRoot(ctx)
+    with_springs = force_elements(pctx)
+    for spring in st.leg.springs:
+        spring.SetStiffness(pctx, 0.0)
+    spring_torques = with_springs - force_elements(pctx)
     vi = [j.velocity_start() for j in st.leg.joints]
-    mask = np.ones(tau.size, bool)
-    mask[vi] = False
-    assert np.all(tau[mask] == 0)
+    impairment = st.passive_torques.get_output_port(0).Eval(st.passive_torques.GetMyContextFromRoot(ctx))
+    mask = np.ones(impairment.size, bool)
+    mask[st.leg.knee.velocity_start()] = False
+    assert np.all(impairment[mask] == 0)
     q = [j.get_angle(pctx) for j in st.leg.joints]
-    np.testing.assert_allclose(tau[vi], PassiveTorques(tone, q, np.zeros(3)) + np.asarray(tone.damping) * 0.0)
+    np.testing.assert_allclose(
+        spring_torques[vi] + impairment[vi],
+        PassiveTorques(tone, q, np.zeros(3)),
+        atol=1e-9,
+    )
+
+
+def test_a_healthy_leg_needs_no_python_torque_system():
+    builder, st = _station(LegParams())
+    assert st.passive_torques is None
+    ctx = builder.Build().CreateDefaultContext()
+    tone = LegParams().trial_tone(2)
+    st.SetLegTone(ctx, tone)
+    pctx = st.plant.GetMyContextFromRoot(ctx)
+    assert st.leg.springs[1].GetStiffness(pctx) == pytest.approx(tone.stiffness[1])

@@ -306,7 +306,7 @@ def _simulate(built: KneeSelfPacedDiagram, duration, tone, trial, progress, mesh
     station.sensor.SetNoiseStart(
         station.sensor.GetMyMutableContextFromRoot(root), trial * _NOISE_SAMPLES_PER_TRIAL
     )
-    station.passive_torques.SetTone(root, tone)
+    station.SetLegTone(root, tone)
     plant_context = station.plant.GetMyMutableContextFromRoot(root)
     SetLegStaticPosture(station.plant, plant_context, station.leg, tone)
     if meshcat is not None:

@@ -25,6 +25,7 @@ from rehab_drake.limbs.leg import (
     LegPosture,
     LegTone,
     SetLegStaticPosture,
+    SetLegTone,
 )
 from rehab_drake.models import RECOMMENDED_TIME_STEPS, AddRobot
 from rehab_drake.models.kinematics.lower_limb_pr4 import (
@@ -51,6 +52,14 @@ class LowerLimbPr4Station:
     sensor: typing.Optional[ForceTorqueSensor]
     kinematics: LowerLimbPr4Kinematics
 
+    def SetLegTone(self, root_context, tone: LegTone) -> None:
+        """Sets one trial's tone in the diagram's ``root_context``: the leg's springs and
+        damping in the plant, and the impairment (when the leg has one)."""
+        if self.passive_torques is not None:
+            self.passive_torques.SetTone(root_context, tone)
+        else:
+            SetLegTone(self.plant, self.plant.GetMyMutableContextFromRoot(root_context), self.leg, tone)
+
 
 def AddLowerLimbPr4Station(
     builder,
@@ -64,9 +73,10 @@ def AddLowerLimbPr4Station(
     """Adds the robot (+ leg, + its passive torques, + the force/torque sensor) to ``builder``.
 
     - a discrete plant (``time_step``, SAP) holding ``lower_limb_pr4`` at default ``pose``;
-    - with ``leg_params``: the leg (``AddLeg``), its static posture under ``tone`` as the
-      default (no settling transient), and ``LegPassiveTorques`` wired to the plant's
-      applied-generalized-force input;
+    - with ``leg_params``: the leg (``AddLeg``: its tone as springs and joint damping in the
+      plant), its static posture under ``tone`` as the default (no settling transient), and,
+      for an impaired leg, ``LegPassiveTorques`` (the knee's one-sided torque) wired to the
+      plant's applied-generalized-force input (a healthy leg needs no Python system);
     - with ``sensor_params``: ``ForceTorqueSensor`` at the weld ``ft_sensor_weld`` wired to
       the plant's reaction forces.
 
@@ -100,7 +110,8 @@ def AddLowerLimbPr4Station(
         context = plant.CreateDefaultContext()
         for joint, value in zip(leg.joints, SetLegStaticPosture(plant, context, leg, tone), strict=False):
             joint.set_default_angle(value)
-        torques = AddLegPassiveTorques(builder, plant, leg, tone)
+        if leg_params.impaired:
+            torques = AddLegPassiveTorques(builder, plant, leg, tone)
     sensor = None
     if sensor_params is not None:
         sensor = builder.AddNamedSystem(

@@ -45,6 +45,7 @@ from pydrake.multibody.tree import (
     FixedOffsetFrame,
     LinearBushingRollPitchYaw,
     RevoluteJoint,
+    RevoluteSpring,
     RotationalInertia,
     SpatialInertia,
 )
@@ -227,6 +228,10 @@ class LegTone:
     impairment_stiffness: float
     impairment_damping: float
 
+    def impairment_vector(self) -> np.ndarray:
+        """[knee_limit, impairment_stiffness, impairment_damping] (LegPassiveTorques')."""
+        return np.array([max(self.knee_limit, -1e3), self.impairment_stiffness, self.impairment_damping])
+
     def vector(self) -> np.ndarray:
         return np.concatenate(
             [
@@ -243,29 +248,25 @@ def PassiveTorques(tone: LegTone, q, v) -> np.ndarray:
 
     ``tau = -k (q - rest) - d v``; impaired knee, when ``b < knee_limit``:
     ``tau_knee += k_i (knee_limit - b) - d_i min(v_knee, 0)`` (it pushes toward flexion and
-    damps only further extension).
+    damps only further extension). In the plant the elastic tone is a ``RevoluteSpring``
+    per joint and the viscous tone the joints' damping (``SetLegTone``); only the
+    impairment is a Python system (``LegPassiveTorques``).
     """
+    q = np.asarray(q, float)
     v = np.asarray(v, float)
-    tau = _ElasticTorques(
-        np.asarray(tone.stiffness),
-        np.asarray(tone.rest),
-        tone.knee_limit,
-        tone.impairment_stiffness,
-        tone.impairment_damping,
-        np.asarray(q, float),
-        v,
+    tau = -np.asarray(tone.stiffness) * (q - np.asarray(tone.rest)) - np.asarray(tone.damping) * v
+    tau[1] += _ImpairmentTorque(
+        tone.knee_limit, tone.impairment_stiffness, tone.impairment_damping, q[1], v[1]
     )
-    return tau - np.asarray(tone.damping) * v
-
-
-def _ElasticTorques(k, rest, knee_limit, k_i, d_i, q, v) -> np.ndarray:
-    """PassiveTorques without the viscous tone: what LegPassiveTorques applies (the plant's
-    joint damping is the viscous part)."""
-    tau = -k * (q - rest)
-    excess = knee_limit - q[1]
-    if excess > 0:
-        tau[1] += k_i * excess - d_i * min(v[1], 0.0)
     return tau
+
+
+def _ImpairmentTorque(knee_limit, k_i, d_i, b, b_dot) -> float:
+    """The impaired knee's one-sided torque (N m) at flexion b and rate b_dot."""
+    excess = knee_limit - b
+    if excess > 0:
+        return k_i * excess - d_i * min(b_dot, 0.0)
+    return 0.0
 
 
 def StrapPosition(pose) -> np.ndarray:
@@ -314,6 +315,7 @@ class LegHandles:
     bushing: object
     strap_frame: object
     params: LegParams
+    springs: tuple = ()
 
     @property
     def joints(self):
@@ -340,8 +342,10 @@ def AddLeg(
     bushing from the boot's ``boot_strap`` frame to the foot frame (origin at the ankle, x
     toward the toes, z up when flat). Default positions: the posture at the robot's default
     pose if its platform has default positions set, else at the knee-extension start.
-    The joints' damping is the viscous tone of ``tone`` (default: the patient's mean,
-    ``params.trial_tone()``); ``LegPassiveTorques.SetTone`` changes it per trial.
+    The muscle tone of ``tone`` (default: the patient's mean, ``params.trial_tone()``) is a
+    ``RevoluteSpring`` per joint (elastic part) and the joints' damping (viscous part);
+    ``SetLegTone`` changes both per trial in a Context. The impairment is
+    ``LegPassiveTorques``.
     Visual geometry is registered when the plant has a SceneGraph.
     """
     if plant.is_finalized():
@@ -374,12 +378,19 @@ def AddLeg(
         )
     )
     y = np.array([0.0, 1.0, 0.0])
-    d = (tone or p.trial_tone()).damping
+    tone = tone or p.trial_tone()
+    d = tone.damping
     hip = plant.AddJoint(RevoluteJoint("hip", hip_frame, thigh.body_frame(), y, d[0]))
     knee = plant.AddJoint(RevoluteJoint("knee", knee_frame, shank.body_frame(), y, d[1]))
     ankle = plant.AddJoint(RevoluteJoint("ankle", ankle_frame, foot.body_frame(), y, d[2]))
     for joint in (hip, knee, ankle):
         joint.set_position_limits([-np.inf], [np.inf])
+    # the elastic muscle tone: a spring per joint (its stiffness and rest angle are context
+    # parameters, so each trial changes a Context; SetLegTone)
+    springs = tuple(
+        plant.AddForceElement(RevoluteSpring(joint, rest, k))
+        for joint, rest, k in zip((hip, knee, ankle), tone.rest, tone.stiffness, strict=True)
+    )
 
     strap = plant.GetFrameByName("boot_strap", robot_instance)
     kr, dr = p.strap_torque_stiffness, p.strap_torque_damping
@@ -394,7 +405,7 @@ def AddLeg(
 
     if plant.geometry_source_is_registered():
         _AddLegVisuals(plant, p, thigh, shank, foot)
-    return LegHandles(inst, thigh, shank, foot, hip, knee, ankle, bushing, strap, p)
+    return LegHandles(inst, thigh, shank, foot, hip, knee, ankle, bushing, strap, p, springs)
 
 
 def _AddLegVisuals(plant, p, thigh, shank, foot):
@@ -433,8 +444,20 @@ def SetLegDefaultPose(leg: LegHandles, pose) -> None:
 
 
 # --------------------------------------------------------------------------------------
+def SetLegTone(plant, plant_context, leg: LegHandles, tone: LegTone) -> None:
+    """Sets one trial's muscle tone in ``plant_context``: the joints' springs (stiffness,
+    rest angle) and damping. The discrete plant handles both implicitly, so the stiff strap
+    stays stable at a 10 ms step; the impairment is LegPassiveTorques' (its ``SetTone``)."""
+    for joint, spring, k, rest, d in zip(
+        leg.joints, leg.springs, tone.stiffness, tone.rest, tone.damping, strict=True
+    ):
+        spring.SetStiffness(plant_context, k)
+        spring.SetNominalAngle(plant_context, rest)
+        joint.SetDampingVector(plant_context, [d])
+
+
 class LegPassiveTorques(LeafSystem):
-    """The leg's passive joint torques: muscle tone and, if impaired, the knee's strap.
+    """The impaired knee's torque: the strap of the paper's Fig. 1b.
 
     .. pydrake_system::
 
@@ -446,12 +469,11 @@ class LegPassiveTorques(LeafSystem):
 
     ``leg_state`` is the leg instance's state [a, b, c, a_dot, b_dot, c_dot] (connect
     ``plant.get_state_output_port(leg.model_instance)``); ``generalized_force`` has the
-    plant's ``num_velocities()`` entries, zero except at the hip, knee and ankle
-    (connect to ``plant.get_applied_generalized_force_input_port()``). The torques are
-    the elastic part of ``PassiveTorques`` and the impairment (see there); the viscous tone
-    is the plant's joint damping (implicit in the discrete solver), gravity the plant's. The
-    tone is a numeric parameter (``SetTone``), so each trial changes a Context, not the
-    diagram.
+    plant's ``num_velocities()`` entries, zero except at the knee (connect to
+    ``plant.get_applied_generalized_force_input_port()``): the impairment of
+    ``PassiveTorques``, a stiff one-sided torque beyond the knee's range limit. The muscle
+    tone is in the plant (springs and joint damping, ``SetLegTone``), gravity too. The
+    impairment is a numeric parameter (``SetTone``), so each trial changes a Context.
 
     Args:
         plant: the finalized plant holding the leg.
@@ -469,32 +491,28 @@ class LegPassiveTorques(LeafSystem):
         self._plant = plant
         self._leg = leg
         self._nv = plant.num_velocities()
-        self._vi = np.array([j.velocity_start() for j in leg.joints])
+        self._knee_v = leg.knee.velocity_start()
         tone = tone or leg.params.trial_tone()
-        self._tone_index = self.DeclareNumericParameter(BasicVector(tone.vector()))
+        self._tone_index = self.DeclareNumericParameter(BasicVector(tone.impairment_vector()))
         self._state = self.DeclareVectorInputPort("leg_state", 6)
         self.DeclareVectorOutputPort("generalized_force", self._nv, self._calc)
 
     def SetTone(self, root_context, tone: LegTone) -> None:
-        """Sets the tone of one trial in the diagram's ``root_context``: this system's
-        stiffness, rest posture and impairment, and the plant's hip, knee and ankle damping
-        (the viscous tone is joint damping, which the discrete plant integrates implicitly,
-        so the stiff bushing stays stable at a 10 ms step)."""
+        """Sets one trial in the diagram's ``root_context``: this system's impairment and,
+        through ``SetLegTone``, the plant's springs and damping."""
         context = self.GetMyContextFromRoot(root_context)
-        context.get_mutable_numeric_parameter(self._tone_index).SetFromVector(tone.vector())
-        plant_context = self._plant.GetMyMutableContextFromRoot(root_context)
-        for joint, d in zip(self._leg.joints, tone.damping, strict=False):
-            joint.SetDampingVector(plant_context, [d])
+        context.get_mutable_numeric_parameter(self._tone_index).SetFromVector(tone.impairment_vector())
+        SetLegTone(self._plant, self._plant.GetMyMutableContextFromRoot(root_context), self._leg, tone)
 
     def GetTone(self, context) -> np.ndarray:
-        """The tone parameter vector (LegTone.vector()) in this system's ``context``."""
+        """The impairment parameters (LegTone.impairment_vector()) in this system's context."""
         return context.get_numeric_parameter(self._tone_index).get_value().copy()
 
     def _calc(self, context, output):
         x = self._state.Eval(context)
-        p = context.get_numeric_parameter(self._tone_index).get_value()
+        limit, k_i, d_i = context.get_numeric_parameter(self._tone_index).get_value()
         out = np.zeros(self._nv)
-        out[self._vi] = _ElasticTorques(p[0:3], p[6:9], p[9], p[10], p[11], x[:3], x[3:])
+        out[self._knee_v] = _ImpairmentTorque(limit, k_i, d_i, x[1], x[4])
         output.SetFromVector(out)
 
 
@@ -515,16 +533,24 @@ def AddLegPassiveTorques(
 
 def LegGeneralizedForces(plant, plant_context, leg: LegHandles, tone: typing.Optional[LegTone] = None):
     """Net static torque (N m) at the leg's hip, knee and ankle with the plant at rest:
-    gravity + bushing (the plant's force elements) + passive torques of ``tone``."""
+    gravity, the bushing and the tone's springs (the plant's force elements; ``tone`` is set
+    into ``plant_context`` first) plus the impairment."""
     from pydrake.multibody.tree import MultibodyForces
 
+    tone = tone or leg.params.trial_tone()
+    SetLegTone(plant, plant_context, leg, tone)
     forces = MultibodyForces(plant)
     plant.CalcForceElementsContribution(plant_context, forces)
     tau_id = plant.CalcInverseDynamics(plant_context, np.zeros(plant.num_velocities()), forces)
-    vi = [j.velocity_start() for j in leg.joints]
-    tone = tone or leg.params.trial_tone()
-    q = np.array([j.get_angle(plant_context) for j in leg.joints])
-    return -tau_id[vi] + PassiveTorques(tone, q, np.zeros(3))
+    tau = -tau_id[[j.velocity_start() for j in leg.joints]]
+    tau[1] += _ImpairmentTorque(
+        tone.knee_limit,
+        tone.impairment_stiffness,
+        tone.impairment_damping,
+        leg.knee.get_angle(plant_context),
+        0.0,
+    )
+    return tau
 
 
 def SetLegStaticPosture(
