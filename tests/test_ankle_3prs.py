@@ -156,9 +156,14 @@ def test_jacobian_against_finite_differences():
             W = (R1 - R0) / (2 * eps) @ KIN.platform_transform(pose)[1].T
             w = np.array([W[2, 1], W[0, 2], W[1, 0]])
             np.testing.assert_allclose(J.J_m[:, k], np.concatenate([v, w]), atol=1e-7)
-        # Eq. 3: J_x twist = J_q qdot for any task velocity.
+        # Eq. 3 with both sides from finite differences: J_x [v; w] = J_q qdot along any motion.
         xdot = RNG.normal(size=3)
-        np.testing.assert_allclose(J.J_x @ J.J_m @ xdot, J.J_q @ (J.inverse_velocity_map @ xdot), atol=1e-12)
+        p1, R1 = KIN.platform_transform(pose + eps * xdot)
+        p0, R0 = KIN.platform_transform(pose - eps * xdot)
+        W = (R1 - R0) / (2 * eps) @ KIN.platform_transform(pose)[1].T
+        twist = np.concatenate([(p1 - p0) / (2 * eps), [W[2, 1], W[0, 2], W[1, 0]]])
+        qdot = (KIN.inverse(pose + eps * xdot) - KIN.inverse(pose - eps * xdot)) / (2 * eps)
+        np.testing.assert_allclose(J.J_x @ twist, J.J_q @ qdot, atol=1e-7)
         assert J.J_x.shape == (3, 6) and J.J_q.shape == (3, 3) and J.J_m.shape == (6, 3)
         assert np.count_nonzero(J.J_q - np.diag(np.diag(J.J_q))) == 0
         assert J.condition_number < 50

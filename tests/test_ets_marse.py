@@ -111,6 +111,12 @@ def test_joint_sign_conventions(plant_kin):
     # +q2 and +q4: flexion raise the hand (z0 points down).
     assert kin.handle_position(q + np.radians([0, 10, 0, 0, 0, 0, 0]))[2] < p[2] - 0.01
     assert kin.handle_position(q + np.radians([0, 0, 0, 10, 0, 0, 0]))[2] < p[2] - 0.01
+    # elbow flexed 90 deg with the upper arm hanging: the forearm points forward (+x0), at
+    # the elbow's depth d1 + d3 (a backward bend would give -x0)
+    dims = make_sdf.EtsMarseDimensions()
+    elbow = kin.handle_position(np.radians([0, 0, 0, 90, 0, 0, 0]))
+    assert elbow[0] > dims.d5
+    assert elbow[2] == pytest.approx(dims.d1 + dims.d3, abs=1e-9)
     # Arm hanging straight: the grip is d1 + d3 + d5 + handle_offset below frame 0.
     dims = make_sdf.EtsMarseDimensions()
     np.testing.assert_allclose(

@@ -93,8 +93,9 @@ def test_pd_tracks_the_eq25_circle_with_the_user_attached():
 
 
 def test_faster_user_pulls_the_handle_ahead_but_bounded():
-    """A user 7 % faster than the robot (assistive-mode setting of Section 4.5) drifts ahead in
-    phase; the handle settles between both paths: error <= K_h / (K_p + K_h) * |X_hd - X_d|."""
+    """A user 7 % faster than the robot (the speed ratio of Section 4.5's resistive setting,
+    where the robot runs at omega / 1.07) drifts ahead in phase; the handle settles between
+    both paths: error <= K_h / (K_p + K_h) * |X_hd - X_d| (plus the disturbance's share)."""
     plant, q, q_des, t = _circle_run(3.0, human_speed_ratio=1.07)
     human = HumanPathForceParams(omega=2 * math.pi * 1.07)
     X_hd = np.array([human.path(tk)[0] for tk in t]).T

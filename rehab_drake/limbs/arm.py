@@ -68,7 +68,8 @@ class ElasticBandParams:
 
     The paper gives no band properties; the defaults are a choice: a light exercise band
     (50 N/m, 0.25 m free length, 1 N s/m) anchored to the user's left of the Table 2 square at
-    handle height, so that it pulls the handle medially and forward with about 10-15 N.
+    handle height, so that it pulls the handle medially and forward with about 9-18 N at the
+    Table 2 corners.
 
     Attributes:
         stiffness: N/m, > 0.
@@ -325,9 +326,16 @@ class HumanPathForceParams:
     ``f_h = K_h (X_hd(t) - X)`` with ``K_h = diag(stiffness_x, stiffness_y)`` positive: the
     force pulls the handle toward the user's desired point. Eq. 11 is printed as
     ``f_h = K_h (X - X_hd)``, which with a positive stiffness would push the handle *away*
-    from the user's path; eqs. 21-24 (assistive mode: negative tangential force when the robot
-    leads) are consistent with the physical reading, so it is the default.
-    ``sign_as_printed=True`` gives the printed form ``K_h (X - X_hd)``.
+    from the user's path; the paper's mode signs (Sections 4.3-4.4: assistive mode, negative
+    tangential force when the robot leads) agree with the physical reading, so it is the
+    default. ``sign_as_printed=True`` gives the printed form ``K_h (X - X_hd)``.
+
+    The paper contradicts itself here: its eqs. 22-23 (Delta f = K_h (X_t - X_vt)) follow
+    from the printed sign, and the learning law of eq. 24 applied as printed converges
+    (|1 - phi K_h| < 1) only with it. With the physical sign used here, eq. 24 must update
+    the trajectory the other way, X_dt(t) = X_dt(t - T) + phi Delta f_hdt (equivalently, use
+    the force the sensor measures on the robot, -f_h): a trajectory learner built on this
+    force has to state and test which.
 
     The user's own path (eq. 25's circle, at the user's own speed, ``omega``, estimated as
     2 pi rad/s with the robot inactive, Section 4.5):
@@ -337,7 +345,8 @@ class HumanPathForceParams:
 
     Not in the paper: ``K_h``. Default 200 N/m on both axes, within the endpoint stiffness of a
     relaxed human arm (Mussa-Ivaldi, Hogan & Bizzi, J. Neurosci. 1985: about 200-700 N/m),
-    and small enough that the learning law of eq. 24 converges (phi K_h = 0.8 < 2).
+    and small enough that the learning law of eq. 24 converges with the matching sign
+    (phi K_h = 0.8 < 2, see above).
 
     Attributes:
         stiffness_x, stiffness_y: N/m, > 0.

@@ -202,7 +202,7 @@ class FootParams:
 
 
 def _f(u, k):
-    """(exp(k u) - 1) / (exp(k) - 1), continued linearly (C1) beyond u = 2."""
+    """(exp(k u) - 1) / (exp(k) - 1), continued linearly (C1) beyond u = _LINEAR_BEYOND."""
     u = np.asarray(u, float)
     den = math.expm1(k)
     uc = np.minimum(u, _LINEAR_BEYOND)
