@@ -122,14 +122,14 @@ class ReversibleDmp(LeafSystem):
         tau = model.duration if params.tau is None else params.tau
         self._param_index = self.DeclareNumericParameter(BasicVector(np.array([params.K, params.D, tau])))
         self._nu = self.DeclareVectorInputPort("relative_velocity", 1)
-        x0, xdot0, path = self._on_path(model.x0, 1.0, 0.0, params.alpha_x / tau)
+        x0, _, path = self._on_path(model.x0, 1.0, 0.0, params.alpha_x / tau)
         groups = [
             self.DeclareDiscreteState(np.array([x0])),
             self.DeclareDiscreteState(path[0]),
             self.DeclareDiscreteState(path[1]),
             self.DeclareDiscreteState(path[2]),
-            # [x', nu_{k-1}, fault count, saturation count, off-path flag]
-            self.DeclareDiscreteState(np.array([xdot0, 1.0, 0.0, 0.0, 0.0])),
+            # [nu_{k-1}, fault count, saturation count, off-path flag]
+            self.DeclareDiscreteState(np.array([1.0, 0.0, 0.0, 0.0])),
             # eq. 1's error [e (n), e' (n)], written only while off the path
             self.DeclareDiscreteState(2 * n),
         ]
@@ -166,7 +166,7 @@ class ReversibleDmp(LeafSystem):
     def _update(self, context, discrete_state):
         h = self._h
         x = context.get_discrete_state(self._phase).GetAtIndex(0)
-        xdot, nu_prev, faults, saturations, off_path = (
+        nu_prev, faults, saturations, off_path = (
             context.get_discrete_state(self._scalars).get_value().tolist()
         )
         K, D, tau = context.get_numeric_parameter(self._param_index).get_value().tolist()
@@ -201,7 +201,7 @@ class ReversibleDmp(LeafSystem):
         discrete_state.set_value(self._position, out[0])
         discrete_state.set_value(self._velocity, out[1])
         discrete_state.set_value(self._acceleration, out[2])
-        discrete_state.get_mutable_value(self._scalars)[:] = (xdot, nu, faults, saturations, off_path)
+        discrete_state.get_mutable_value(self._scalars)[:] = (nu, faults, saturations, off_path)
 
     # -- context access --------------------------------------------------------------------
     def SetState(self, context, phase: float, position=None, velocity=None, nu_prev=1.0):
@@ -219,7 +219,7 @@ class ReversibleDmp(LeafSystem):
                 if value.shape != (n,) or not np.all(np.isfinite(value)):
                     raise ValueError(f"{name} must be a finite array of size {n}, got {value}")
         K, D, tau = context.get_numeric_parameter(self._param_index).get_value()
-        x, xdot, path = self._on_path(phase, nu_prev, 0.0, m.alpha_x / tau)
+        x, _, path = self._on_path(phase, nu_prev, 0.0, m.alpha_x / tau)
         e = np.zeros(n) if position is None else np.asarray(position, float) - path[0]
         edot = np.zeros(n) if velocity is None else np.asarray(velocity, float) - path[1]
         context.SetDiscreteState(self._phase, [x])
@@ -227,16 +227,16 @@ class ReversibleDmp(LeafSystem):
         context.SetDiscreteState(self._velocity, path[1] + edot)
         context.SetDiscreteState(self._acceleration, path[2] - D * edot - K * e)
         off_path = float(np.any(e) or np.any(edot))
-        context.SetDiscreteState(self._scalars, [xdot, nu_prev, 0.0, 0.0, off_path])
+        context.SetDiscreteState(self._scalars, [nu_prev, 0.0, 0.0, off_path])
         context.SetDiscreteState(self._error, np.concatenate([e, edot]))
 
     def fault_count(self, context) -> int:
         """Number of steps whose nu was not finite (the phase was held)."""
-        return int(context.get_discrete_state(self._scalars).get_value()[2])
+        return int(context.get_discrete_state(self._scalars).get_value()[1])
 
     def saturation_count(self, context) -> int:
         """Number of steps whose |nu| exceeded nu_max (saturated)."""
-        return int(context.get_discrete_state(self._scalars).get_value()[3])
+        return int(context.get_discrete_state(self._scalars).get_value()[2])
 
     def set_gains(self, context, K=None, D=None, tau=None):
         """Changes K, D or tau in ``context`` (numeric parameters), validated as RdmpParams."""
