@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from rehab_drake.models.kinematics.ankle_3prs import LEG_ANGLES, Ankle3PrsGeometry
+from rehab_drake.models.sdf_text import SolidBoxInertia, SolidCylinderInertia
 
 OUT = Path(__file__).resolve().parent / "ankle_3prs.sdf"
 
@@ -68,13 +69,9 @@ def _inertial(mass, ixx, iyy, izz, com=(0.0, 0.0, 0.0)):
     )
 
 
-def _cyl_inertia(m, r, h):
-    t = m * (3 * r * r + h * h) / 12.0
-    return t, t, m * r * r / 2.0
+_cyl_inertia = SolidCylinderInertia
 
-
-def _box_inertia(m, a, b, c):
-    return m * (b * b + c * c) / 12, m * (a * a + c * c) / 12, m * (a * a + b * b) / 12
+_box_inertia = SolidBoxInertia
 
 
 def _visual(name, geometry, rgba, xyz=(0.0, 0.0, 0.0), rpy=(0.0, 0.0, 0.0)):

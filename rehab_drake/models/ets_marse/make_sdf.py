@@ -70,6 +70,8 @@ from pathlib import Path
 
 import numpy as np
 
+from rehab_drake.models.sdf_text import SolidBoxInertia, VisualXml
+
 SDF_PATH = Path(__file__).resolve().parent / "ets_marse.sdf"
 
 #: Modified DH parameters of Table 1 that do not depend on the user: alpha_{i-1}, a_{i-1}, theta
@@ -218,22 +220,10 @@ def _pose_text(T: np.ndarray) -> str:
 
 
 def _box_inertia(mass, size):
-    sx, sy, sz = size
-    return (
-        mass * (sy**2 + sz**2) / 12.0,
-        mass * (sx**2 + sz**2) / 12.0,
-        mass * (sx**2 + sy**2) / 12.0,
-    )
+    return SolidBoxInertia(mass, *size)
 
 
-def _visual(name, pose, geometry, color):
-    return (
-        f'      <visual name="{name}">\n'
-        f"        <pose>{pose}</pose>\n"
-        f"        <geometry>{geometry}</geometry>\n"
-        f"        <material><diffuse>{color}</diffuse><ambient>{color}</ambient></material>\n"
-        f"      </visual>\n"
-    )
+_visual = VisualXml
 
 
 def _box(size):

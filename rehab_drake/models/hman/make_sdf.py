@@ -26,6 +26,8 @@ the plant's PD gains set to the paper's fixed impedance ``K_p = 300 N/m, K_d = 1
 
 from pathlib import Path
 
+from rehab_drake.models.sdf_text import SolidCylinderInertia, VisualXml
+
 SDF_PATH = Path(__file__).resolve().parent / "hman.sdf"
 
 TABLE_HEIGHT = 0.80
@@ -48,14 +50,7 @@ _SILVER = "0.85 0.85 0.88 1"
 _ORANGE = "0.95 0.55 0.10 1"
 
 
-def _visual(name, pose, geometry, color):
-    return (
-        f'      <visual name="{name}">\n'
-        f"        <pose>{pose}</pose>\n"
-        f"        <geometry>{geometry}</geometry>\n"
-        f"        <material><diffuse>{color}</diffuse><ambient>{color}</ambient></material>\n"
-        "      </visual>\n"
-    )
+_visual = VisualXml
 
 
 def _inertial(mass, com, ixx, iyy, izz):
@@ -69,8 +64,7 @@ def _inertial(mass, com, ixx, iyy, izz):
     )
 
 
-def _cyl_inertia(m, r, h):
-    return m * (3 * r * r + h * h) / 12, m * (3 * r * r + h * h) / 12, m * r * r / 2
+_cyl_inertia = SolidCylinderInertia
 
 
 def _prismatic(name, parent, child, axis, limits):

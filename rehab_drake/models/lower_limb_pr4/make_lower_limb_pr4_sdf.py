@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from rehab_drake.models.kinematics.lower_limb_pr4 import LowerLimbPr4Geometry
+from rehab_drake.models.sdf_text import SolidBoxInertia, SolidCylinderInertia
 
 SDF_PATH = Path(__file__).resolve().parent / "lower_limb_pr4.sdf"
 
@@ -69,13 +70,9 @@ def _f(x) -> str:
     return " ".join(f"{float(v):.12g}" for v in np.atleast_1d(x))
 
 
-def _cyl_inertia(m, r, h):
-    ixx = m * (3 * r * r + h * h) / 12
-    return ixx, ixx, m * r * r / 2
+_cyl_inertia = SolidCylinderInertia
 
-
-def _box_inertia(m, a, b, c):
-    return m * (b * b + c * c) / 12, m * (a * a + c * c) / 12, m * (a * a + b * b) / 12
+_box_inertia = SolidBoxInertia
 
 
 def _inertial(m, com, I):
