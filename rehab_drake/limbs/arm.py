@@ -419,7 +419,19 @@ def PlanarOrigin(plant, model_instance) -> np.ndarray:
     return p.copy()
 
 
-class HumanPathForce(_HandleForceSource):
+class _PlanarHandleForce(_HandleForceSource):
+    """Base of the H-MAN's planar forces: a 2-vector at the grip centre, with the plane
+    coordinates X measured from ``p_WOrigin`` (default: the grip centre at q = 0)."""
+
+    def __init__(self, plant, model_instance, p_WOrigin=None):
+        body, p_BQ = HandleGripPoint(plant, model_instance)
+        super().__init__(plant, body, p_BQ, 2)
+        origin = PlanarOrigin(plant, model_instance) if p_WOrigin is None else p_WOrigin
+        _check_vec("p_WOrigin", origin, 3)
+        self._origin = np.asarray(origin, float)[:2].copy()
+
+
+class HumanPathForce(_PlanarHandleForce):
     """Human force on the H-MAN handle toward the user's own periodic path (paper 003 eq. 11).
 
     .. pydrake_system::
@@ -448,12 +460,8 @@ class HumanPathForce(_HandleForceSource):
     """
 
     def __init__(self, plant, model_instance, params=HumanPathForceParams(), p_WOrigin=None):
-        body, p_BQ = HandleGripPoint(plant, model_instance)
-        super().__init__(plant, body, p_BQ, 2)
+        super().__init__(plant, model_instance, p_WOrigin)
         self.params = params
-        origin = PlanarOrigin(plant, model_instance) if p_WOrigin is None else p_WOrigin
-        _check_vec("p_WOrigin", origin, 3)
-        self._origin = np.asarray(origin, float)[:2].copy()
         self._K = np.array([params.stiffness_x, params.stiffness_y])
         self.DeclareVectorOutputPort(
             "human_desired_position",
@@ -470,7 +478,7 @@ class HumanPathForce(_HandleForceSource):
         return self._K * e
 
 
-class PathDisturbanceForce(_HandleForceSource):
+class PathDisturbanceForce(_PlanarHandleForce):
     """Disturbance force on the H-MAN handle, paper 003 eq. 12.
 
     .. pydrake_system::
@@ -497,12 +505,8 @@ class PathDisturbanceForce(_HandleForceSource):
     """
 
     def __init__(self, plant, model_instance, params=PathDisturbanceParams(), p_WOrigin=None):
-        body, p_BQ = HandleGripPoint(plant, model_instance)
-        super().__init__(plant, body, p_BQ, 2)
+        super().__init__(plant, model_instance, p_WOrigin)
         self.params = params
-        origin = PlanarOrigin(plant, model_instance) if p_WOrigin is None else p_WOrigin
-        _check_vec("p_WOrigin", origin, 3)
-        self._origin = np.asarray(origin, float)[:2].copy()
         self._K1 = np.array([params.k_d1_x, params.k_d1_y])
         self._K2 = np.array([params.k_d2_x, params.k_d2_y])
         self._desired = self.DeclareVectorInputPort("desired_state", 4)
