@@ -5,6 +5,8 @@ import math
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from rehab_drake.learning import DmpModel, fit_dmp
 from rehab_drake.models.ankle_3prs.exercises import WorkspacePoses
@@ -351,3 +353,29 @@ def test_relative_velocity_input_holds_and_scales_the_dmp(demo):
         r, x0, q0 = run(nu_ext)
         assert r.phase() == x0 and np.array_equal(r.position(), q0)
         assert r.dmp.GetFaultCount(r.ctx) == faults
+
+
+def test_repetitions_restart_the_phase_and_continue_the_joints():
+    """PhaseStoppingDmpParams.repetitions: the phase jumps back to 1 when it has run out and
+    the joints go on from where they are, without a jump."""
+    ts, duration = 0.01, 2.0
+    t = np.arange(0.0, duration + ts / 2, ts)
+    model = fit_dmp((0.05 * np.sin(np.pi * t / duration) ** 2)[:, None], ts, n_basis=30)
+    b = DiagramBuilder()
+    dmp = b.AddSystem(PhaseStoppingDmp(model, PhaseStoppingDmpParams(repetitions=3)))
+    b.Connect(b.AddSystem(ConstantVectorSource([0.0])).get_output_port(), dmp.GetInputPort("error_norm"))
+    log_x = LogVectorOutput(dmp.GetOutputPort("phase"), b, ts)
+    log_q = LogVectorOutput(dmp.GetOutputPort("position"), b, ts)
+    sim = Simulator(b.Build())
+    sim.AdvanceTo(3 * duration + 0.5)
+    context = dmp.GetMyContextFromRoot(sim.get_context())
+    assert dmp.GetRepetition(context) == 2 and dmp.IsFinished(context)
+    x = log_x.FindLog(sim.get_context()).data()[0]
+    q = log_q.FindLog(sim.get_context()).data()[0]
+    assert np.flatnonzero(np.diff(x) > 0).size == 2  # two restarts
+    assert np.abs(np.diff(q)).max() < 0.05 * np.pi / duration * ts * 1.5  # no jump
+    for r in range(3):  # each repetition reproduces the bump
+        k = slice(int(r * (duration / ts + 1)), int((r + 1) * (duration / ts + 1)))
+        assert abs(q[k].max() - 0.05) < 2e-3
+    with pytest.raises(ValueError, match="repetitions"):
+        PhaseStoppingDmpParams(repetitions=0)

@@ -26,6 +26,7 @@ from rehab_drake.systems.force_sensing import (
     WeldWrench,
 )
 from rehab_drake.systems.gmr_gate import GateParams, GmrZScoreGate, nu_law
+from rehab_drake.systems.ilc import IlcOffsetMemory, IlcOffsetParams
 from rehab_drake.systems.joint_control import (
     PAPER_001_TABLE2,
     AddAnkle3PrsJointControl,
@@ -37,12 +38,15 @@ from rehab_drake.systems.joint_control import (
     JointTrackingStatistics,
 )
 from rehab_drake.systems.rdmp import RdmpParams, ReversibleDmp
+from rehab_drake.systems.workspace_command import Ankle3PrsWorkspaceCommand, Ankle3PrsWorkspaceCommandParams
 
 __all__ = [
     "PAPER_001_TABLE2",
     "AddAnkle3PrsJointControl",
     "AddForceTorqueSensor",
     "AddJointPid",
+    "Ankle3PrsWorkspaceCommand",
+    "Ankle3PrsWorkspaceCommandParams",
     "Ankle3PrsJointControlParams",
     "CalcJointTrackingStatistics",
     "CanonicalSystem",
@@ -52,6 +56,8 @@ __all__ = [
     "ForceTorqueSensorParams",
     "GateParams",
     "GmrZScoreGate",
+    "IlcOffsetMemory",
+    "IlcOffsetParams",
     "JointPidIntegral",
     "JointPidParams",
     "JointTrackingStatistics",

@@ -7,7 +7,13 @@ import typing
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from rehab_drake.common.validation import check_non_negative, check_positive, check_time_step, check_vector
+from rehab_drake.common.validation import (
+    check_int,
+    check_non_negative,
+    check_positive,
+    check_time_step,
+    check_vector,
+)
 from rehab_drake.learning.dmp import DmpModel
 from rehab_drake.systems.canonical import CanonicalSystem, phase_stop_nu
 
@@ -34,6 +40,12 @@ class PhaseStoppingDmpParams:
             connected.
         tau: temporal factor in s (> 0); None takes the demonstration's duration.
         time_step: sample time of the controller in s, in (0, 0.1] (10 ms in paper 001).
+        repetitions: how many times the exercise runs (>= 1). When the phase has reached
+            its end chi_f and repetitions remain, the next step starts the next repetition:
+            the phase jumps back to 1 and the joints go on from where they are (an exercise
+            that starts and ends at rest at one pose repeats without a jump). These
+            boundaries are what ``IlcOffsetMemory`` learns at (paper 001, section 4.4: "all
+            trials have the same phase even though they have different durations").
     """
 
     alpha_z: float = 25.0
@@ -42,8 +54,10 @@ class PhaseStoppingDmpParams:
     alpha_py: float = 0.0
     tau: typing.Optional[float] = None
     time_step: float = 0.01
+    repetitions: int = 1
 
     def __post_init__(self):
+        check_int("repetitions", self.repetitions, 1)
         check_positive("alpha_z", self.alpha_z)
         check_positive("alpha_x", self.alpha_x)
         check_non_negative("alpha_px", self.alpha_px)
@@ -213,8 +227,8 @@ class PhaseStoppingDmp(LeafSystem):
             self.DeclareDiscreteState(np.array([model.x0])),
             self.DeclareDiscreteState(np.array(start, float)),
             self.DeclareDiscreteState(n),
-            # [z (n) of eqs. 9-10, nu_{k-1}, fault count]
-            self.DeclareDiscreteState(np.concatenate([np.zeros(n), [1.0, 0.0]])),
+            # [z (n) of eqs. 9-10, nu_{k-1}, fault count, repetition index]
+            self.DeclareDiscreteState(np.concatenate([np.zeros(n), [1.0, 0.0, 0.0]])),
         ]
         for name, group in zip(("phase", "position", "velocity"), groups, strict=False):
             self.DeclareStateOutputPort(name, group)
@@ -261,7 +275,9 @@ class PhaseStoppingDmp(LeafSystem):
         y = context.get_discrete_state(self._position).get_value()
         internal = context.get_discrete_state(self._internal).get_value()
         z = internal[:n]
-        nu_prev, faults = float(internal[n]), float(internal[n + 1])
+        nu_prev, faults, repetition = float(internal[n]), float(internal[n + 1]), float(internal[n + 2])
+        if x <= self._model.xf and repetition + 1 < self._params.repetitions:
+            x, repetition = self._model.x0, repetition + 1  # the next repetition starts
         p = context.get_numeric_parameter(self._param_index).get_value()
         tau, g, y0 = float(p[0]), p[1 : n + 1], p[n + 1 :]
         eps = float(self._epsilon.Eval(context)[0])
@@ -299,12 +315,13 @@ class PhaseStoppingDmp(LeafSystem):
         discrete_state.get_mutable_value(self._phase)[0] = x_new
         discrete_state.set_value(self._position, y_new)
         discrete_state.set_value(self._velocity, v_new)
-        discrete_state.set_value(self._internal, np.concatenate([z_new, [nu, faults]]))
+        discrete_state.set_value(self._internal, np.concatenate([z_new, [nu, faults, repetition]]))
 
     # -- context access --------------------------------------------------------------------
     def SetState(self, context, phase: float | None = None, position=None, velocity=None):
         """Sets the phase (in [chi_f, 1], default 1), the position (default: the start y_0)
-        and the velocity (default 0; read at nu = 1), and clears the fault count."""
+        and the velocity (default 0; read at nu = 1), and clears the fault count and the
+        repetition index."""
         m, n = self._model, self._n
         phase = m.x0 if phase is None else phase
         if not (math.isfinite(phase) and m.xf <= phase <= m.x0):
@@ -316,7 +333,7 @@ class PhaseStoppingDmp(LeafSystem):
         context.SetDiscreteState(self._phase, [phase])
         context.SetDiscreteState(self._position, y)
         context.SetDiscreteState(self._velocity, v)
-        context.SetDiscreteState(self._internal, np.concatenate([tau * v, [1.0, 0.0]]))
+        context.SetDiscreteState(self._internal, np.concatenate([tau * v, [1.0, 0.0, 0.0]]))
 
     def SetGoal(self, context, goal, start=None):
         """Changes the goal g (and optionally the start y_0) of eqs. 9 and 12 in ``context``:
@@ -343,6 +360,11 @@ class PhaseStoppingDmp(LeafSystem):
         """The nu of the last step, 1 / (1 + alpha_px epsilon) (0 after a fault)."""
         return float(context.get_discrete_state(self._internal).get_value()[self._n])
 
+    def GetRepetition(self, context) -> int:
+        """Index of the repetition under way (0 for the first; ``params.repetitions``)."""
+        return int(context.get_discrete_state(self._internal).get_value()[self._n + 2])
+
     def IsFinished(self, context) -> bool:
-        """True once the phase has reached its end chi_f = exp(-alpha_x)."""
-        return bool(context.get_discrete_state(self._phase).GetAtIndex(0) <= self._model.xf)
+        """True once the phase of the last repetition has reached its end chi_f."""
+        done = self.GetRepetition(context) + 1 >= self._params.repetitions
+        return bool(done and context.get_discrete_state(self._phase).GetAtIndex(0) <= self._model.xf)

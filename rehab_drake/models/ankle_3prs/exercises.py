@@ -39,3 +39,27 @@ def WorkspaceTrajectory(duration: float, dt: float = 0.01, kinematics=None, **kw
     t = np.arange(0.0, duration + dt + 1e-12, dt)
     q = kin.inverse(WorkspacePoses(t, kinematics=kin, **kwargs))
     return PiecewisePolynomial.CubicWithContinuousSecondDerivatives(t, q.T, np.zeros(3), np.zeros(3))
+
+
+def RepetitionPoses(t, duration: float, amplitude=(0.03, 0.15, 0.2), kinematics=None):
+    """Poses [z, beta, gamma] of one repetition of a therapist's exercise at times ``t``
+    (T,) in [0, duration]: out from the home pose and back, at rest at both ends.
+
+    With u = t / duration: heave z and roll gamma (dorsiflexion) rise and return as
+    sin^2(pi u) (one bump); pitch beta (inversion, then eversion) swings as
+    sin(2 pi u) sin^2(pi u) / 0.6495 (a peak of +-1). ``amplitude`` (z m, beta rad, gamma
+    rad) scales each; 0 leaves a degree of freedom at home. Repeated end to end, the
+    repetitions join with continuous velocity and acceleration (the curves are periodic in
+    u), as paper 001's repeated exercises (section 5.2.1) do.
+    """
+    kin = kinematics or Ankle3PrsKinematics()
+    check_positive("duration", duration, "s")
+    a = np.asarray(amplitude, float)
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise ValueError(f"amplitude must be 3 finite numbers (z m, beta rad, gamma rad), got {amplitude!r}")
+    u = np.atleast_1d(np.asarray(t, float)) / duration
+    if np.any((u < -1e-12) | (u > 1 + 1e-12)):
+        raise ValueError(f"t must lie in [0, duration = {duration}] s")
+    bump = np.sin(np.pi * u) ** 2
+    swing = np.sin(2 * np.pi * u) * bump / 0.649519052838329
+    return kin.home_pose + np.column_stack([a[0] * bump, a[1] * swing, a[2] * bump])

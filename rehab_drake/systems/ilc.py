@@ -1,0 +1,324 @@
+"""The ILC offset memory with admittance feedback of paper 001 (eqs. 14, 17-19)."""
+
+import dataclasses as dc
+import math
+import typing
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from rehab_drake.common.validation import check_int, check_non_negative, check_positive, check_time_step
+from rehab_drake.learning.rdmp import rbf_centers, rbf_sigmas
+
+__all__ = ["IlcOffsetMemory", "IlcOffsetParams"]
+
+
+def _positive_tuple(name: str, value, unit: str = "") -> tuple:
+    values = np.atleast_1d(np.asarray(value, dtype=float))
+    if values.ndim != 1 or values.size == 0:
+        raise ValueError(f"{name} must be a non-empty list of numbers, got {value!r}")
+    for k, v in enumerate(values):
+        check_positive(f"{name}[{k}]", float(v), unit)
+    return tuple(float(v) for v in values)
+
+
+@dc.dataclass(frozen=True)
+class IlcOffsetParams:
+    """Parameters of IlcOffsetMemory, one entry per degree of freedom in ``gain``,
+    ``threshold`` and ``max_correction`` (all three the same length n).
+
+    Paper 001 prints neither gains nor thresholds (only "low gains", section 4.5, and the
+    13 N threshold of Fig. 9); the defaults below are the 3-PRS experiment's choices for the
+    platform's [z, beta, gamma] (``rehab_drake.diagrams.ankle_ilc``), stated there.
+
+    Attributes:
+        gain: K of eq. 14, the admittance gain per degree of freedom (> 0; m/N for a heave,
+            rad/(N m) for an angle).
+        threshold: the therapist's threshold on |e_q| per degree of freedom (> 0; N or N m):
+            the phase stops (eq. 15) by the excess over it, and a repetition in which |e_q|
+            passed it updates the offset (section 4.5).
+        max_correction: bound on |phi + K e_q| per degree of freedom (> 0; m or rad), a
+            safety limit: the correction eq. 14 adds to q_DMP is clipped to it, and the clip
+            is counted.
+        n_basis: M kernels of eq. 18 (>= 2).
+        alpha_x: the DMP's phase decay (> 0): the kernels span [exp(-alpha_x), 1] as the
+            DMP's do. Must equal the DMP's.
+        width_scale: kernel standard deviation in centre gaps (> 0).
+        ridge: Tikhonov term of eq. 19's least squares, relative to the mean diagonal of its
+            normal equations (>= 0).
+        hold_repetitions: repetitions the patient must hold the adapted exercise (no
+            threshold passed) before one step of the offset is removed, and again before each
+            further step (end of section 5.2.1); 0 never removes it.
+        restore_steps: steps in which the offset is removed (>= 1): step j leaves
+            (1 - j / restore_steps) of the offset held when the removal began.
+        time_step: sample time in s, in (0, 0.1] (10 ms in paper 001).
+    """
+
+    gain: typing.Tuple[float, ...] = (2.0e-4, 2.0e-3, 2.0e-3)
+    threshold: typing.Tuple[float, ...] = (13.0, 8.0, 5.0)
+    max_correction: typing.Tuple[float, ...] = (0.05, 0.2, 0.2)
+    n_basis: int = 20
+    alpha_x: float = 2.0
+    width_scale: float = 0.75
+    ridge: float = 1e-6
+    hold_repetitions: int = 0
+    restore_steps: int = 4
+    time_step: float = 0.01
+
+    def __post_init__(self):
+        for name, unit in (("gain", ""), ("threshold", ""), ("max_correction", "")):
+            object.__setattr__(self, name, _positive_tuple(name, getattr(self, name), unit))
+        n = len(self.gain)
+        if len(self.threshold) != n or len(self.max_correction) != n:
+            raise ValueError(
+                "gain, threshold and max_correction must have one entry per degree of freedom, got "
+                f"{len(self.gain)}, {len(self.threshold)} and {len(self.max_correction)}"
+            )
+        check_int("n_basis", self.n_basis, 2)
+        check_positive("alpha_x", self.alpha_x)
+        check_positive("width_scale", self.width_scale)
+        check_non_negative("ridge", self.ridge)
+        check_int("hold_repetitions", self.hold_repetitions, 0)
+        check_int("restore_steps", self.restore_steps, 1)
+        check_time_step("time_step", self.time_step)
+
+    @property
+    def n_dof(self) -> int:
+        return len(self.gain)
+
+
+class IlcOffsetMemory(LeafSystem):
+    """Admittance feedback and an offset learned over repetitions, indexed by the phase.
+
+    .. pydrake_system::
+
+        name: IlcOffsetMemory
+        input_ports:
+        - phase
+        - reference_position
+        - force_error
+        - relative_velocity (optional)
+        output_ports:
+        - commanded_position
+        - offset
+        - error_norm
+        - repetition
+
+    Every ``time_step`` h the system reads the DMP's phase chi, its position q_DMP(chi)
+    (``reference_position``, n) and the force error e_q = F_d(chi) - F (``force_error``, n,
+    the wrench the robot exerts on the patient in the coordinates dual to q) and outputs
+
+    - ``commanded_position`` q_c = q_DMP(chi) + phi_l(chi) + K e_q, eq. 14, with the offset
+      phi_l(chi) of eq. 18 learned up to repetition l, the correction phi_l + K e_q clipped
+      to +-``max_correction`` (a safety limit);
+    - ``offset`` phi_l(chi) (n);
+    - ``error_norm`` epsilon = |max(|e_q| - threshold, 0)|, the excess of the force error
+      over the therapist's threshold, for PhaseStoppingDmp's eq. 15: the phase slows only
+      while the force passes the threshold (section 5.2.1);
+    - ``repetition`` l, the number of repetitions finished.
+
+    Offset learning (eqs. 17-19). Each step adds the sample delta_t = phi_l(chi_t) + K e_q(chi_t)
+    (eq. 17, as commanded after the clip) to the normal equations of eq. 19's least squares
+    over the kernels r(chi) = Psi(chi) chi / sum Psi(chi) of eq. 18, A += w r r^T,
+    B += w r delta^T. The weight w = ln(chi_{t-1} / chi_t) is the nominal time the step
+    advanced, so every repetition contributes the same sampling of the phase however long
+    the phase stopping made it (section 4.4: "all trials have the same phase even though they
+    have different durations"), and a held phase adds nothing. When the phase jumps back up
+    (the DMP starting its next repetition, ``PhaseStoppingDmpParams.repetitions``) the
+    repetition has ended, an event inside this update: if |e_q| passed the threshold in it,
+    the new weights solve (A + ridge) W = B and phi_{l+1} is the fit of delta (eq. 19);
+    otherwise the offset is kept (the patient holds the adapted exercise) and, after
+    ``hold_repetitions`` such repetitions, one step of it is removed (range restoring, end
+    of section 5.2.1). A repetition that passes the threshold again learns from the offset it
+    has, and the count starts over.
+
+    Choices where the paper is unclear. The threshold gates the learning per repetition
+    rather than sample by sample: a gate sample by sample puts a step into q_c where the force
+    crosses the threshold, and a learning that stops at the threshold approaches it from
+    above without ever passing under it; learning from the whole repetition's error while any
+    of it passes the threshold lowers the whole profile, so the exercise keeps its shape while
+    its range shrinks (Fig. 10) and the first repetition wholly under the threshold ends the
+    adaptation (Fig. 9). Eq. 14's admittance term K e_q acts throughout, as printed. The
+    phase-stopping error is the excess over the threshold, not |e_q| itself, since the paper
+    stops the phase only "whenever the sensed forces exceed a threshold" (section 5.2.1).
+
+    Safe states. A non-finite input (phase, reference or force error) holds the last
+    command, adds no sample, outputs epsilon = inf (which holds PhaseStoppingDmp) and is
+    counted (``GetFaultCount``). ``relative_velocity`` (optional, the emergency stop's) at 0
+    suspends the memory: the command and the samples are held while the exercise is held. A
+    threshold below the resting force (|e_q| above it at the very first sample, chi = 1 at
+    rest) would adapt at rest and stop the phase for ever: it raises a RuntimeError naming
+    ``threshold``. Outputs are state (one step behind the inputs), so no algebraic loop.
+
+    Args:
+        params: see IlcOffsetParams (its length n sets the ports' sizes).
+
+    References:
+        Abu-Dakka et al., "Passive Exercise Adaptation for Ankle Rehabilitation Based on
+        Learning Control Framework", Sensors 20(21), 2020 (paper 001), eqs. 14, 15, 17-19,
+        sections 4.4-4.7 and 5.2.1.
+    """
+
+    def __init__(self, params: IlcOffsetParams = IlcOffsetParams(), initial_position=None):
+        super().__init__()
+        if not isinstance(params, IlcOffsetParams):
+            raise ValueError(f"params must be an IlcOffsetParams, got {type(params)}")
+        n, m = params.n_dof, params.n_basis
+        self._n, self._m, self._params = n, m, params
+        self._centers = rbf_centers(m, params.alpha_x)
+        self._sigmas = rbf_sigmas(self._centers, params.width_scale)
+        self._gain = np.array(params.gain)
+        self._threshold = np.array(params.threshold)
+        self._limit = np.array(params.max_correction)
+        start = np.zeros(n) if initial_position is None else np.asarray(initial_position, float)
+        if start.shape != (n,) or not np.all(np.isfinite(start)):
+            raise ValueError(f"initial_position must be {n} finite numbers, got {initial_position!r}")
+        self._phase = self.DeclareVectorInputPort("phase", 1)
+        self._reference = self.DeclareVectorInputPort("reference_position", n)
+        self._error = self.DeclareVectorInputPort("force_error", n)
+        self._nu = self.DeclareVectorInputPort("relative_velocity", 1)
+        self._q_c = self.DeclareDiscreteState(start)
+        self._offset = self.DeclareDiscreteState(n)
+        self._eps = self.DeclareDiscreteState(1)
+        self._reps = self.DeclareDiscreteState(1)
+        self._weights = self.DeclareDiscreteState(m * n)
+        self._restore_from = self.DeclareDiscreteState(m * n)
+        self._normal = self.DeclareDiscreteState(m * m + m * n)  # A, B of eq. 19
+        # [previous phase, passed this repetition, repetitions held, restore step, faults,
+        #  clips, started, largest excess this repetition]
+        self._internal = self.DeclareDiscreteState(np.array([1.0, 0, 0, 0, 0, 0, 0, 0]))
+        self.DeclareStateOutputPort("commanded_position", self._q_c)
+        self.DeclareStateOutputPort("offset", self._offset)
+        self.DeclareStateOutputPort("error_norm", self._eps)
+        self.DeclareStateOutputPort("repetition", self._reps)
+        self.DeclarePeriodicDiscreteUpdateEvent(
+            period_sec=params.time_step, offset_sec=0.0, update=self._update
+        )
+
+    @property
+    def params(self) -> IlcOffsetParams:
+        return self._params
+
+    @property
+    def n_dof(self) -> int:
+        return self._n
+
+    def _regressor(self, x: float) -> np.ndarray:
+        """r(chi) = Psi(chi) chi / sum Psi(chi) of eq. 18 (M,)."""
+        q = 0.5 * ((x - self._centers) / self._sigmas) ** 2
+        psi = np.exp(q.min() - q)
+        return psi * (x / psi.sum())
+
+    def EvalOffset(self, weights: np.ndarray, phase) -> np.ndarray:
+        """phi(chi) of eq. 18 for weights (M, n) at a phase (scalar -> (n,), (T,) -> (T, n))."""
+        x = np.atleast_1d(np.asarray(phase, float))
+        out = np.array([self._regressor(float(v)) for v in x]) @ np.asarray(weights).reshape(self._m, self._n)
+        return out[0] if np.ndim(phase) == 0 else out
+
+    def _end_repetition(self, internal, weights, restore_from, normal):
+        """The offset for the next repetition (eq. 19 or a restoring step), at the boundary."""
+        m, n, p = self._m, self._n, self._params
+        passed, held, step = internal[1] > 0, int(internal[2]), int(internal[3])
+        if passed:
+            a = normal[: m * m].reshape(m, m)
+            b = normal[m * m :].reshape(m, n)
+            ridge = p.ridge * max(np.trace(a) / m, 1e-12)
+            weights = np.linalg.solve(a + ridge * np.eye(m), b).ravel()
+            held, step = 0, 0
+        elif p.hold_repetitions > 0 and np.any(weights != 0.0):
+            held += 1
+            if held >= p.hold_repetitions:
+                if step == 0:
+                    restore_from = weights.copy()
+                step += 1
+                weights = restore_from * max(0.0, 1.0 - step / p.restore_steps)
+                held = 0
+        internal[1:4] = (0.0, held, step)
+        internal[7] = 0.0
+        return weights, restore_from
+
+    def _update(self, context, discrete_state):
+        m, n = self._m, self._n
+        internal = context.get_discrete_state(self._internal).get_value().copy()
+        q_c = context.get_discrete_state(self._q_c).get_value()
+        if self._nu.HasValue(context) and float(self._nu.Eval(context)[0]) == 0.0:
+            return  # the exercise is held (emergency stop): hold everything
+        x = float(self._phase.Eval(context)[0])
+        reference = self._reference.Eval(context)
+        e = self._error.Eval(context)
+        if not (math.isfinite(x) and np.all(np.isfinite(reference)) and np.all(np.isfinite(e))):
+            internal[4] += 1.0
+            discrete_state.set_value(self._q_c, q_c)
+            discrete_state.get_mutable_value(self._eps)[0] = math.inf
+            discrete_state.set_value(self._internal, internal)
+            return
+        excess = np.maximum(np.abs(e) - self._threshold, 0.0)
+        if internal[6] == 0.0:
+            if np.any(excess > 0.0):
+                k = int(np.argmax(excess))
+                raise RuntimeError(
+                    f"IlcOffsetMemory: threshold[{k}] = {self._threshold[k]} is below the force error "
+                    f"at rest, |e_q[{k}]| = {abs(e[k]):.4g} at the first sample (phase {x:.4g}): the "
+                    f"memory would adapt at rest and hold the phase; raise threshold[{k}] above it"
+                )
+            internal[6] = 1.0
+        weights = context.get_discrete_state(self._weights).get_value().copy()
+        restore_from = context.get_discrete_state(self._restore_from).get_value().copy()
+        normal = context.get_discrete_state(self._normal).get_value().copy()
+        reps = context.get_discrete_state(self._reps).GetAtIndex(0)
+        x_prev = internal[0]
+        if x > x_prev + 1e-12:  # the phase jumped back: a repetition has ended
+            weights, restore_from = self._end_repetition(internal, weights, restore_from, normal)
+            normal[:] = 0.0
+            reps += 1.0
+            x_prev = 1.0
+        r = self._regressor(x)
+        offset = r @ weights.reshape(m, n)  # eq. 18
+        raw = offset + self._gain * e  # eq. 17's delta, eq. 14's correction
+        correction = np.clip(raw, -self._limit, self._limit)
+        if np.any(correction != raw):
+            internal[5] += 1.0
+        w = math.log(max(x_prev, x) / x)  # nominal time advanced this step
+        if w > 0.0:
+            normal[: m * m] += w * np.outer(r, r).ravel()
+            normal[m * m :] += w * np.outer(r, correction).ravel()
+        if np.any(excess > 0.0):
+            internal[1] = 1.0
+            internal[7] = max(internal[7], float(excess.max()))
+        internal[0] = x
+        discrete_state.set_value(self._q_c, reference + correction)
+        discrete_state.set_value(self._offset, offset)
+        discrete_state.get_mutable_value(self._eps)[0] = float(np.linalg.norm(excess))
+        discrete_state.get_mutable_value(self._reps)[0] = reps
+        discrete_state.set_value(self._weights, weights)
+        discrete_state.set_value(self._restore_from, restore_from)
+        discrete_state.set_value(self._normal, normal)
+        discrete_state.set_value(self._internal, internal)
+
+    # -- context access --------------------------------------------------------------------
+    def GetWeights(self, context) -> np.ndarray:
+        """The offset's weights w of eq. 18 in use (M, n)."""
+        return context.get_discrete_state(self._weights).get_value().reshape(self._m, self._n).copy()
+
+    def SetWeights(self, context, weights) -> None:
+        """Sets the offset's weights (M, n), e.g. to carry a learned offset to a new session."""
+        w = np.asarray(weights, float)
+        if w.shape != (self._m, self._n) or not np.all(np.isfinite(w)):
+            raise ValueError(f"weights must be a finite ({self._m}, {self._n}) array, got shape {w.shape}")
+        context.SetDiscreteState(self._weights, w.ravel())
+
+    def GetFaultCount(self, context) -> int:
+        """Steps with a non-finite input (the command held)."""
+        return int(context.get_discrete_state(self._internal).GetAtIndex(4))
+
+    def GetClipCount(self, context) -> int:
+        """Steps whose correction was clipped to max_correction."""
+        return int(context.get_discrete_state(self._internal).GetAtIndex(5))
+
+    def GetRestoreStep(self, context) -> int:
+        """Range-restoring steps taken since the last adaptation (0 while adapting)."""
+        return int(context.get_discrete_state(self._internal).GetAtIndex(3))
+
+    def IsAdaptingThisRepetition(self, context) -> bool:
+        """True once |e_q| has passed the threshold in the repetition under way."""
+        return bool(context.get_discrete_state(self._internal).GetAtIndex(1) > 0)
