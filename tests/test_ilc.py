@@ -160,8 +160,10 @@ def test_threshold_below_the_resting_force_is_a_clear_error():
 def test_suspended_while_the_exercise_is_held_and_clipped_to_its_bound():
     params = IlcOffsetParams(gain=(1e-4,), threshold=(13.0,), max_correction=(0.05,))
     held, ilc, context = _run(params, repetitions=1, nu=ConstantVectorSource([0.0]))
-    np.testing.assert_array_equal(held["q_c"], 0.0)  # the initial command, held
-    assert held["rep"].max() == 0
+    # suspended before its first active sample, the memory holds its initial command and
+    # learns nothing (the diagram's settle time); once started, see the e-stop experiment
+    np.testing.assert_array_equal(held["q_c"], 0.0)
+    assert held["rep"].max() == 0 and np.all(ilc.GetWeights(context) == 0.0)
     tight = dc.replace(params, max_correction=(1e-4,))
     out, ilc, context = _run(tight, repetitions=2)
     assert ilc.GetClipCount(context) > 0

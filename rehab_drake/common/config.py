@@ -107,9 +107,12 @@ def _from_mirror(value, t, path=""):
                 return _from_mirror(value, a, path)
         return value
     if origin in (tuple, typing.Tuple) and value is not None:
+        items = [a for a in args if a is not Ellipsis]
+        if len(items) == 1:  # Tuple[T, ...]: each item converted, e.g. a tuple of dataclasses
+            return tuple(_from_mirror(v, items[0], f"{path[:-1]}[{i}].") for i, v in enumerate(value))
         return tuple(value)
     if origin in (list, typing.List) and value is not None:
-        return [_from_mirror(v, args[0], path) for v in value]
+        return [_from_mirror(v, args[0], f"{path[:-1]}[{i}].") for i, v in enumerate(value)]
     return value
 
 

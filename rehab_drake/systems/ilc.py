@@ -54,8 +54,8 @@ class IlcOffsetParams:
         time_step: sample time in s, in (0, 0.1] (10 ms in paper 001).
     """
 
-    gain: typing.Tuple[float, ...] = (2.0e-4, 2.0e-3, 2.0e-3)
-    threshold: typing.Tuple[float, ...] = (13.0, 8.0, 5.0)
+    gain: typing.Tuple[float, ...] = (1.0e-4, 1.0e-3, 2.5e-3)
+    threshold: typing.Tuple[float, ...] = (5.0, 3.0, 1.5)
     max_correction: typing.Tuple[float, ...] = (0.05, 0.2, 0.2)
     n_basis: int = 20
     alpha_x: float = 2.0
@@ -145,7 +145,13 @@ class IlcOffsetMemory(LeafSystem):
     Safe states. A non-finite input (phase, reference or force error) holds the last
     command, adds no sample, outputs epsilon = inf (which holds PhaseStoppingDmp) and is
     counted (``GetFaultCount``). ``relative_velocity`` (optional, the emergency stop's) at 0
-    suspends the memory: the command and the samples are held while the exercise is held. A
+    suspends the learning while the exercise is held: no sample is added and the threshold
+    does not count, but q_c = q_DMP + phi + K e_q goes on following the force (with the
+    phase held, q_DMP and phi stand still), so the command the stop returns to moves
+    continuously and the hand-back makes no jump (a command frozen at the press would jump
+    by K times the force's change when the exercise resumes). Before the first active sample
+    (e.g. while the foot settles and the sensor is tared) the memory holds its initial
+    command. A
     threshold below the resting force (|e_q| above it at the very first sample, chi = 1 at
     rest) would adapt at rest and stop the phase for ever: it raises a RuntimeError naming
     ``threshold``. Outputs are state (one step behind the inputs), so no algebraic loop.
@@ -241,8 +247,9 @@ class IlcOffsetMemory(LeafSystem):
         m, n = self._m, self._n
         internal = context.get_discrete_state(self._internal).get_value().copy()
         q_c = context.get_discrete_state(self._q_c).get_value()
-        if self._nu.HasValue(context) and float(self._nu.Eval(context)[0]) == 0.0:
-            return  # the exercise is held (emergency stop): hold everything
+        suspended = self._nu.HasValue(context) and float(self._nu.Eval(context)[0]) == 0.0
+        if suspended and internal[6] == 0.0:
+            return  # not started yet (the foot settling, the sensor taring): hold the start
         x = float(self._phase.Eval(context)[0])
         reference = self._reference.Eval(context)
         e = self._error.Eval(context)
@@ -253,7 +260,7 @@ class IlcOffsetMemory(LeafSystem):
             discrete_state.set_value(self._internal, internal)
             return
         excess = np.maximum(np.abs(e) - self._threshold, 0.0)
-        if internal[6] == 0.0:
+        if internal[6] == 0.0 and not suspended:
             if np.any(excess > 0.0):
                 k = int(np.argmax(excess))
                 raise RuntimeError(
@@ -279,10 +286,10 @@ class IlcOffsetMemory(LeafSystem):
         if np.any(correction != raw):
             internal[5] += 1.0
         w = math.log(max(x_prev, x) / x)  # nominal time advanced this step
-        if w > 0.0:
+        if w > 0.0 and not suspended:
             normal[: m * m] += w * np.outer(r, r).ravel()
             normal[m * m :] += w * np.outer(r, correction).ravel()
-        if np.any(excess > 0.0):
+        if np.any(excess > 0.0) and not suspended:
             internal[1] = 1.0
             internal[7] = max(internal[7], float(excess.max()))
         internal[0] = x

@@ -1,0 +1,57 @@
+"""Paper 001 on the 3-PRS ankle robot with the patient's foot (section 5.2): a DMP with
+phase stopping, ILC offset memory with admittance feedback, the soft emergency stop.
+
+    plant (robot + foot) -> ForceTorqueSensor -> DesiredForceProfile -> IlcOffsetMemory
+        -> Ankle3PrsWorkspaceCommand -> SoftEmergencyStop -> joint control -> plant
+    PhaseStoppingDmp -> q_DMP, phase; the force's excess over the threshold slows the phase
+
+Scenarios: ``ankle_ilc.yaml`` (Fig. 10, the default), ``ankle_ilc_heave.yaml`` (Fig. 8),
+``ankle_ilc_threshold.yaml`` (Fig. 9), ``ankle_ilc_restore.yaml`` (range restoring),
+``ankle_ilc_estop.yaml`` (Figs. 14-15).
+"""
+
+from rehab_drake.diagrams.ankle_ilc.diagram import (
+    AnkleIlcDiagram,
+    ExercisePoses,
+    FitAnkleExerciseDmp,
+    MakeAnkleIlcDiagram,
+    ZeroForceProfile,
+)
+from rehab_drake.diagrams.ankle_ilc.figures import WriteAnkleIlcFigures
+from rehab_drake.diagrams.ankle_ilc.metrics import AnkleIlcMetrics, FormatAnkleIlcSummary, MeasureAnkleIlc
+from rehab_drake.diagrams.ankle_ilc.run import RunAnkleIlc, RunAnkleIlcToFiles
+from rehab_drake.diagrams.ankle_ilc.scenario import (
+    SCENARIO_FILE,
+    VARIANTS,
+    AnkleIlcScenario,
+    LoadAnkleIlcScenario,
+)
+from rehab_drake.diagrams.registry import Experiment
+
+__all__ = [
+    "SCENARIO_FILE",
+    "VARIANTS",
+    "AnkleIlcDiagram",
+    "AnkleIlcMetrics",
+    "AnkleIlcScenario",
+    "ExercisePoses",
+    "FitAnkleExerciseDmp",
+    "FormatAnkleIlcSummary",
+    "LoadAnkleIlcScenario",
+    "MakeAnkleIlcDiagram",
+    "MeasureAnkleIlc",
+    "RunAnkleIlc",
+    "RunAnkleIlcToFiles",
+    "WriteAnkleIlcFigures",
+    "ZeroForceProfile",
+]
+
+EXPERIMENT = Experiment(
+    name="ankle-ilc",
+    summary="paper 001 on the 3-PRS: phase-stopping DMP, ILC offset memory, soft emergency stop",
+    scenario_file=SCENARIO_FILE,
+    load_scenario=lambda filename=None, data=None: LoadAnkleIlcScenario(
+        filename=filename or SCENARIO_FILE, data=data
+    ),
+    main=RunAnkleIlcToFiles,
+)

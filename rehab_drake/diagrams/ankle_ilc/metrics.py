@@ -1,0 +1,108 @@
+"""What the ankle ILC run measured, per repetition (paper 001, Figs. 8-10, 14-15, Table 2)."""
+
+import dataclasses as dc
+import typing
+
+import numpy as np
+
+from rehab_drake.common.results import Results
+from rehab_drake.diagrams.ankle_ilc.scenario import AnkleIlcScenario
+from rehab_drake.systems import CalcJointTrackingStatistics, JointTrackingStatistics
+
+DOF = ("z", "beta", "gamma")
+UNITS = ("N", "N m", "N m")
+
+
+@dc.dataclass
+class AnkleIlcMetrics:
+    """Per repetition r (arrays of length R): ``duration`` s, ``peak_force`` (R, 3) the
+    largest |F| per degree of freedom, ``passed`` whether |e_q| passed a threshold,
+    ``peak_offset`` (R, 3) the largest |phi|, ``peak_error_norm`` the largest phase-stopping
+    epsilon; ``first_under`` the first repetition wholly under every threshold (None if
+    none); ``tracking`` Table 2's statistics of the joints against their command;
+    ``max_command_jerk`` (m/s^3) of the joint command over the run (third differences);
+    ``max_loop_gap`` none here (the plant's constraint is reported by the benchmark)."""
+
+    duration: np.ndarray
+    peak_force: np.ndarray
+    passed: np.ndarray
+    peak_offset: np.ndarray
+    peak_error_norm: np.ndarray
+    first_under: typing.Optional[int]
+    tracking: JointTrackingStatistics
+    max_command_jerk: float
+    thresholds: tuple
+
+
+def RepetitionRows(r: Results) -> list:
+    """The samples of each repetition while the exercise is under way (nu > 0), split where
+    the logged phase jumps back up (the memory's own ``repetition`` output is one sample
+    behind the phase)."""
+    phase = r["phase"][:, 0]
+    reps = np.concatenate([[0], np.cumsum(np.diff(phase) > 1e-9)])
+    moving = r["nu"][:, 0] > 0  # not the settle, not held by the emergency stop
+    rows = [np.flatnonzero((reps == k) & moving) for k in range(int(reps.max()) + 1)]
+    return [k for k in rows if k.size > 1]
+
+
+def MeasureAnkleIlc(r: Results, scenario: AnkleIlcScenario) -> AnkleIlcMetrics:
+    rows = RepetitionRows(r)
+    moving = r["nu"][:, 0] > 0
+    t = r["time"]
+    th = np.array(scenario.ilc.threshold)
+    duration = np.array([t[k[-1]] - t[k[0]] for k in rows])
+    peak_force = np.array([np.abs(r["force"][k]).max(axis=0) for k in rows])
+    passed = np.array([bool(np.any(np.abs(r["force_error"][k]) > th)) for k in rows])
+    peak_offset = np.array([np.abs(r["offset"][k]).max(axis=0) for k in rows])
+    peak_eps = np.array([r["error_norm"][k, 0].max() for k in rows])
+    under = np.flatnonzero(~passed)
+    after = moving & (t >= scenario.settle_time)
+    h = t[1] - t[0]
+    jerk = np.abs(np.diff(r["joint_command"][after], n=3, axis=0)).max() / h**3 if after.sum() > 4 else 0.0
+    return AnkleIlcMetrics(
+        duration=duration,
+        peak_force=peak_force,
+        passed=passed,
+        peak_offset=peak_offset,
+        peak_error_norm=peak_eps,
+        first_under=int(under[0]) if under.size else None,
+        tracking=CalcJointTrackingStatistics(r["joint_command"][after], r["joints"][after]),
+        max_command_jerk=float(jerk),
+        thresholds=tuple(th),
+    )
+
+
+def FormatAnkleIlcSummary(r: Results, m: AnkleIlcMetrics, files=()) -> str:
+    lines = [
+        f"ankle ILC on the 3-PRS: {len(m.duration)} repetitions, {r.meta['simulated_s']:.1f} s simulated "
+        f"in {r.meta['wall_s']:.1f} s ({r.meta['realtime_factor']:.1f}x real time)"
+        + ("" if r.meta["finished"] else ", STOPPED before the last repetition ended"),
+        f"{'rep':>4}{'time s':>8}"
+        + "".join(f"{'|F_' + d + '| ' + u:>13}" for d, u in zip(DOF, UNITS, strict=True))
+        + "".join(f"{'|phi_' + d + '|':>11}" for d in DOF)
+        + f"{'eps':>7}{'passed':>8}",
+    ]
+    for k in range(len(m.duration)):
+        lines.append(
+            f"{k:>4}{m.duration[k]:>8.2f}"
+            + "".join(f"{v:>13.2f}" for v in m.peak_force[k])
+            + "".join(f"{v:>11.4f}" for v in m.peak_offset[k])
+            + f"{m.peak_error_norm[k]:>7.2f}{'yes' if m.passed[k] else 'no':>8}"
+        )
+    lines.append(
+        "thresholds "
+        + ", ".join(f"{d} {v:g} {u}" for d, v, u in zip(DOF, m.thresholds, UNITS, strict=True))
+        + "; first repetition wholly under them: "
+        + (str(m.first_under) if m.first_under is not None else "none")
+    )
+    lines.append("joint tracking against the command (paper 001, Table 2):")
+    lines.append(m.tracking.Format())
+    meta = r.meta
+    lines.append(
+        f"safety: {meta['workspace_clamps']} workspace clamps, {meta['rate_limits']} rate limits, "
+        f"{meta['ilc_clips']} correction clips, faults ilc {meta['ilc_faults']} / dmp {meta['dmp_faults']} / "
+        f"command {meta['command_faults']} / stop {meta['estop_faults']}; max command jerk "
+        f"{m.max_command_jerk:.3g} m/s^3"
+    )
+    lines += [f"wrote {f}" for f in files]
+    return "\n".join(lines)
