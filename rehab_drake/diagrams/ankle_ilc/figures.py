@@ -72,7 +72,7 @@ def EmergencyStopFigure(r: Results, scenario: AnkleIlcScenario, path) -> Path:
     fig, axes = plt.subplots(3, 1, figsize=(12, 8), sharex=True)
     t = r["time"]
     for ax, d in zip(axes[:2], (0, 2), strict=True):
-        ax.plot(t, r["q_c"][:, d], "r--", lw=1, label="exercise command q_c (held while stopped)")
+        ax.plot(t, r["q_c"][:, d], "r--", lw=1, label="exercise command q_c (ILC)")
         ax.plot(t, r["pose"][:, d], "b", lw=1.2, label="platform (measured)")
         ax.set_ylabel(_LABEL[DOF[d]])
     axes[2].plot(t, 1e3 * r["joint_command"][:, 2], "g", label="q8 command through the soft stop (mm)")
