@@ -104,29 +104,34 @@ def MakeAnkleIlcDiagram(
     Args:
         scenario: the experiment.
         dmp_model: the exercise's DMP; default ``FitAnkleExerciseDmp(scenario)``.
-        profile: the desired wrench profile F_d(chi), M_d(chi) (``fit_force_profile``);
-            default zero (``ZeroForceProfile``).
+        profile: the desired wrench profile F_d(chi), M_d(chi) (``fit_force_profile``),
+            through ``DesiredForceProfile``; None (the default) is F_d = M_d = 0, the
+            desired force of paper 001's Figs. 8-10, as a gain on the wrench (the same
+            error as ``DesiredForceProfile(ZeroForceProfile())`` without its Python system).
         meshcat: a Meshcat to draw the robot, the foot and the seated patient in.
     """
     scenario = copy.deepcopy(scenario)
     dmp_model = FitAnkleExerciseDmp(scenario) if dmp_model is None else dmp_model
-    profile = ZeroForceProfile(scenario.dmp.alpha_x) if profile is None else profile
     kin = Ankle3PrsKinematics()
     b = DiagramBuilder()
     station = AddAnkle3PrsStation(b, scenario.plant_config, scenario.foot, sensor_params=scenario.sensor)
     dmp = b.AddNamedSystem("dmp", PhaseStoppingDmp(dmp_model, scenario.dmp))
-    desired = b.AddNamedSystem("desired_force_profile", DesiredForceProfile(profile))
-    to_dof = b.AddNamedSystem("force_error_per_dof", MatrixGain(DOF_FROM_WRENCH))
     force = b.AddNamedSystem("force_per_dof", MatrixGain(DOF_FROM_WRENCH))
     ilc = b.AddNamedSystem("ilc", IlcOffsetMemory(scenario.ilc, initial_position=kin.home_pose))
     command = b.AddNamedSystem("workspace_command", Ankle3PrsWorkspaceCommand(kin))
     estop = b.AddNamedSystem("emergency_stop", SoftEmergencyStop(np.zeros(3), scenario.estop, np.zeros(3)))
     button = b.AddNamedSystem("button", _ButtonSource(scenario.button_presses, scenario.duration))
     wrench = station.ports["wrench"]
-    b.Connect(dmp.GetOutputPort("phase"), desired.GetInputPort("phase"))
-    b.Connect(wrench, desired.GetInputPort("wrench"))
     b.Connect(wrench, force.get_input_port())
-    b.Connect(desired.GetOutputPort("force_error"), to_dof.get_input_port())
+    if profile is None:  # F_d = 0: e_q = -F, a C++ gain on the wrench, no Python system
+        to_dof = b.AddNamedSystem("force_error_per_dof", MatrixGain(-DOF_FROM_WRENCH))
+        b.Connect(wrench, to_dof.get_input_port())
+    else:
+        desired = b.AddNamedSystem("desired_force_profile", DesiredForceProfile(profile))
+        to_dof = b.AddNamedSystem("force_error_per_dof", MatrixGain(DOF_FROM_WRENCH))
+        b.Connect(dmp.GetOutputPort("phase"), desired.GetInputPort("phase"))
+        b.Connect(wrench, desired.GetInputPort("wrench"))
+        b.Connect(desired.GetOutputPort("force_error"), to_dof.get_input_port())
     b.Connect(dmp.GetOutputPort("phase"), ilc.GetInputPort("phase"))
     b.Connect(dmp.GetOutputPort("position"), ilc.GetInputPort("reference_position"))
     b.Connect(to_dof.get_output_port(), ilc.GetInputPort("force_error"))

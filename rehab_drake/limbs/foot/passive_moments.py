@@ -15,6 +15,13 @@ LINEAR_BEYOND = 1.25
 
 def _f(u, k):
     """(exp(k u) - 1) / (exp(k) - 1), continued linearly (C1) beyond u = LINEAR_BEYOND."""
+    if isinstance(u, float):  # the per-step path: math, no arrays
+        den = math.expm1(k)
+        if u > LINEAR_BEYOND:
+            return (
+                math.expm1(k * LINEAR_BEYOND) + k * math.exp(k * LINEAR_BEYOND) * (u - LINEAR_BEYOND)
+            ) / den
+        return math.expm1(k * u) / den
     u = np.asarray(u, float)
     den = math.expm1(k)
     uc = np.minimum(u, LINEAR_BEYOND)
@@ -120,10 +127,10 @@ class PassiveAnkleTorque(LeafSystem):
 
     def _torque(self, context):
         x = self._state.Eval(context)
-        q = x[self._iq]
-        if not np.all(np.isfinite(q)):
-            raise ValueError(f"PassiveAnkleTorque: ankle angles must be finite, got {q}")
-        return np.array([float(self._curves[0](q[0])), float(self._curves[1](q[1]))])
+        q0, q1 = float(x[self._iq[0]]), float(x[self._iq[1]])
+        if not (math.isfinite(q0) and math.isfinite(q1)):
+            raise ValueError(f"PassiveAnkleTorque: ankle angles must be finite, got {[q0, q1]}")
+        return np.array([self._curves[0](q0), self._curves[1](q1)])
 
     def _calc_torque(self, context, output):
         output.SetFromVector(self._torque(context))

@@ -203,6 +203,7 @@ class Ankle3PrsKinematics:
         self.geometry = geometry
         c, s = np.cos(LEG_ANGLES), np.sin(LEG_ANGLES)
         self._c, self._s = c, s
+        self._c_list, self._s_list = [float(v) for v in c], [float(v) for v in s]
         self.u = np.stack([c, s, np.zeros(3)], axis=1)  # (3 legs, 3) radial unit vectors
         self.r_P = geometry.platform_radius * self.u  # spherical joints in the platform frame
         self.b_xy = geometry.base_radius * self.u  # rail positions (z = 0)
@@ -298,9 +299,51 @@ class Ankle3PrsKinematics:
         a prismatic joint would leave its stroke.
         """
         P, single = self._as_poses(pose)
-        where = f"pose {P[0]}" if single else "pose"
-        q, _ = self._legs_from_points(self.spherical_points(P), where=where)
+        if single:
+            q = self._inverse_one(float(P[0, 0]), float(P[0, 1]), float(P[0, 2]))
+            if q is not None:
+                return q
+        try:
+            q, _ = self._legs_from_points(self.spherical_points(P), where="pose")
+        except ValueError as e:
+            if not single:
+                raise
+            # the pose named only on failure: formatting it on every call costs more than the IK
+            raise ValueError(str(e).replace("pose", f"pose {P[0]}", 1)) from None
         return q[0] if single else q
+
+    def _inverse_one(self, z, beta, gamma):
+        """``inverse`` of one pose in scalar arithmetic (the 100 Hz command's path, several
+        times faster than the vectorised one, the same to rounding); None when the pose is
+        unreachable, so that the vectorised path raises its message."""
+        g = self.geometry
+        sb, cb, sg, cg = math.sin(beta), math.cos(beta), math.sin(gamma), math.cos(gamma)
+        phi = math.atan2(sb * sg, cb + cg)
+        sf, cf = math.sin(phi), math.cos(phi)
+        r00, r01 = cf * cb, cf * sb * sg - sf * cg  # the rows of R used (first two columns)
+        r10, r11 = sf * cb, sf * sb * sg + cf * cg
+        r20, r21 = -sb, cb * sg
+        rp = g.platform_radius
+        legs = list(zip(self._c_list, self._s_list, strict=True))
+        gx = gy = 0.0
+        for c, s in legs:  # the parasitic x, y (``_xy_from_rotation``)
+            gn = rp * (-r00 * c * s - r01 * s * s + r10 * c * c + r11 * c * s)
+            gx += s * gn
+            gy += c * gn
+        x, y = (2.0 / 3.0) * gx, -(2.0 / 3.0) * gy
+        q = np.empty(3)
+        for n, (c, s) in enumerate(legs):
+            px = x + rp * (r00 * c + r01 * s)
+            py = y + rp * (r10 * c + r11 * s)
+            pz = z + rp * (r20 * c + r21 * s)
+            ratio = (g.base_radius - (px * c + py * s)) / g.bar_length
+            if not abs(ratio) < 1.0:
+                return None
+            qn = pz - g.bar_length * math.sqrt(1.0 - ratio * ratio) - g.home_joint_height
+            if qn < g.stroke_lower - 1e-12 or qn > g.stroke_upper + 1e-12:
+                return None
+            q[n] = qn
+        return q
 
     def passive_angles(self, pose):
         """Revolute angles alpha = [q2, q7, q9] (rad, bar lean from vertical, inward > 0)."""
