@@ -158,3 +158,48 @@ def test_registered_and_every_packaged_scenario_loads():
         scenario = LoadAnkleIlcScenario(path)
         assert scenario.dmp.repetitions >= 5
     assert LoadAnkleIlcScenario(VARIANTS["fig14"]).button_presses[1].end == 53.0
+
+
+def test_an_offset_that_would_leave_the_workspace_is_clamped_and_counted():
+    """An offset carried in from elsewhere (phi_z = chi, clipped to 0.5 m) would put
+    the platform past its stroke: the workspace command clamps it to the edge and counts it,
+    and no unreachable pose is ever commanded."""
+    from pydrake.systems.analysis import Simulator
+
+    from rehab_drake.diagrams.ankle_ilc import MakeAnkleIlcDiagram
+
+    scenario = LoadAnkleIlcScenario(
+        data="repetition_time: 4.0\ndmp: {repetitions: 1}\nilc: {max_correction: [0.5, 0.2, 0.2]}"
+    )
+    built = MakeAnkleIlcDiagram(scenario)
+    sim = Simulator(built.diagram)
+    root = sim.get_mutable_context()
+    ilc_context = built.ilc.GetMyMutableContextFromRoot(root)
+    weights = built.ilc.GetWeights(ilc_context)
+    weights[:, 0] = 1.0  # phi_z(chi) = chi (the kernels sum to one): up to +1 m, clipped at 0.5
+    built.ilc.SetWeights(ilc_context, weights)
+    sim.AdvanceTo(4.0)
+    command_context = built.command.GetMyContextFromRoot(root)
+    assert built.command.GetClampCount(command_context) > 0
+    poses = built.loggers["pose_command"].FindLog(root).data().T
+    wanted = built.loggers["q_c"].FindLog(root).data().T
+    kin = Ankle3PrsKinematics()
+    assert wanted[:, 0].max() > 0.6  # the memory asked for more than the stroke allows
+    for pose in poses[::5]:
+        kin.inverse(pose)  # reachable: raises otherwise
+    assert poses[:, 0].max() <= 0.55 + 1e-9
+    joints = built.loggers["joint_command"].FindLog(root).data().T
+    assert np.all(joints <= 0.25 + 1e-9) and np.all(np.isfinite(joints))
+
+
+def test_button_pressed_at_t_0_starts_the_exercise_when_released():
+    scenario = LoadAnkleIlcScenario(
+        data="repetition_time: 4.0\ndmp: {repetitions: 1}\nbutton_presses: [{start: 0.0, end: 3.0}]"
+    )
+    r = RunAnkleIlc(scenario)
+    assert r.meta["finished"] and r.meta["estop_faults"] == 0 and not r.has_nan()
+    t = r["time"]
+    before = t < 3.0
+    assert np.abs(r["pose"][before] - Ankle3PrsKinematics().home_pose).max() < 1e-3
+    assert np.all(r["phase"][before, 0] == 1.0)  # held until the release
+    assert r["phase"][-1, 0] < 0.14  # then the repetition runs to its end
