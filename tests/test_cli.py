@@ -11,14 +11,16 @@ from rehab_drake.systems import GateParams
 
 def test_registry_finds_every_experiment_folder():
     experiments = Experiments()
-    assert {"ankle-ilc", "knee-self-paced", "synthetic-self-paced"} <= set(experiments)
+    assert {"ankle-ilc", "ankle-self-paced", "knee-self-paced", "synthetic-self-paced"} <= set(experiments)
     assert DEFAULT_EXPERIMENT in experiments
     for name, e in experiments.items():
         assert e.name == name and e.scenario_file.is_file()
         # each packaged YAML loads and equals its scenario's defaults
         scenario = e.load_scenario()
         assert ConfigToYaml(scenario) == ConfigToYaml(type(scenario)())
-    with pytest.raises(ValueError, match="unknown experiment .nope.; known: ankle-ilc, knee-self-paced"):
+    with pytest.raises(
+        ValueError, match="unknown experiment .nope.; known: ankle-ilc, ankle-self-paced, knee-self-paced"
+    ):
         GetExperiment("nope")
     with pytest.raises(ValueError, match="lowercase words"):
         Experiment("Knee_Self", "", experiments[DEFAULT_EXPERIMENT].scenario_file, None, None)
