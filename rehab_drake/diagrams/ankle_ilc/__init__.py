@@ -24,6 +24,7 @@ from rehab_drake.diagrams.ankle_ilc.scenario import (
     SCENARIO_FILE,
     VARIANTS,
     AnkleIlcScenario,
+    ButtonPress,
     LoadAnkleIlcScenario,
 )
 from rehab_drake.diagrams.registry import Experiment
@@ -34,6 +35,7 @@ __all__ = [
     "AnkleIlcDiagram",
     "AnkleIlcMetrics",
     "AnkleIlcScenario",
+    "ButtonPress",
     "ExercisePoses",
     "FitAnkleExerciseDmp",
     "FormatAnkleIlcSummary",
