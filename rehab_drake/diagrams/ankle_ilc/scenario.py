@@ -69,11 +69,12 @@ class AnkleIlcScenario:
         foot: the patient (Table 1's ranges and moments; ``injured`` for the reduced ranges).
         sensor: the force/torque sensor under the boot, tared at rest before the exercise,
             low-passed at 1 Hz. Unfiltered, eq. 14's admittance loop is unstable at the
-            gains here (measured: +-170 N oscillations at K = 1e-4 m/N): the sensor feels
-            the boot's and the foot's inertia, an effective stiffness m w^2 that passes
-            500 N/m above about 2 Hz, and the loop's three-sample delay (DMP -> ILC ->
-            command -> stop) turns it into positive feedback; the exercise itself is below
-            0.3 Hz. This is eq. 26's condition failing at high frequency
+            gains here (measured: +-177 N at 39.5 Hz at K = 1e-4 m/N; stable only below
+            K = 1.75e-5 m/N): the sensor feels the moving mass of boot, foot and shank
+            (about 2.8 kg), an effective stiffness m w^2 that passes 500 N/m above about
+            2 Hz, and the loop's delay of at least four samples (ILC, workspace command,
+            emergency stop, the sensor's sampling) turns it into positive feedback. Filtered,
+            the loop is stable up to K = 5.3e-4 m/N; the exercise itself is below 0.3 Hz
             (notebooks/ankle_ilc_stability.ipynb).
         joint_control: the 3-PRS's joint control at 100 Hz.
         estop: the soft emergency stop (rest pose: heave 0.3 m, roll = pitch = 0).

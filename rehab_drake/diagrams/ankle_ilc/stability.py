@@ -26,34 +26,46 @@ before, so the open loop per unit of admittance gain is L(e^{jw}) = R(e^{jw}) e^
 (``IlcLoop``, ``ILC_DELAY_SAMPLES`` = 1) and eq. 25 reads 1 / (1 + K L) (``LearningRatio``).
 
 How it is measured, and why. The foot's passive ankle torque and the controllers are Python
-systems that do not convert to AutoDiff, so the loop is linearised numerically. A sweep of
-single sinusoids would need a full period of the lowest frequency per point (50 s at
-0.02 Hz) and more for the transient; instead one periodic multisine, cosines at chosen
-harmonics n_i of f_0 = 1 / (N h) (h = 10 ms, N samples per period) with phases chosen for a
-low peak, excites every frequency at once: after the start transient has died, one period of
-the logged command and force gives R at each harmonic as the ratio of their DFT bins,
-exactly the sampled-data (ZOH input, sampled output) frequency response if the loop is
-linear. The bins not excited measure what is not linear response (distortion, transient
-left over): ``HeaveLoopResponse.distortion``. The small static offset under the multisine
-gives the static stiffness K_s (force over measured heave) and G(1) (measured over commanded
-heave). The command's joint rate limit and workspace clamp must not act (the input would
-not be what was commanded): the amplitude is set so that they cannot, and the run checks it.
-A second force/torque sensor without the low-pass, on the same plant, measures the
-unfiltered loop in the same run (the sensor only reads the plant, so it is the response the
-unfiltered scenario has).
+systems that do not convert to AutoDiff, so the loop is linearised numerically, by
+simulation. A sweep of single sinusoids would need a full period of the lowest frequency per
+point (50 s at 0.02 Hz) and more for each transient; instead one periodic multisine, cosines
+at chosen harmonics n_i of f_0 = 1 / (N h) (h = 10 ms, N samples per period) with phases
+chosen for a low peak, excites every frequency at once: after the start transient has died,
+one period of the logged command and force gives R at each harmonic as the ratio of their
+DFT bins, exactly the sampled-data (held input, sampled output) frequency response if the
+loop is linear. The bins not excited measure what is not (distortion, transient left
+over): ``HeaveLoopResponse.distortion``. Before the multisine, a 2 mm step of z_c gives the
+loop in the time domain (the step response, for ``LiftedLearningRate``, and a check of the
+multisine: the DFT of its differences is R); the step stays on under the multisine, and the
+record's means give the static stiffness K_s (force over measured heave) and G(1) (measured
+over commanded heave). The command's joint rate limit and workspace clamp must not act (the
+input would not be what was commanded): the amplitude is set so that they cannot, and the
+run checks it. A second force/torque sensor without the low-pass, on the same plant,
+measures the unfiltered loop in the same run (the sensor only reads the plant, so this is
+the response of the unfiltered scenario).
 
-What eq. 26 can and cannot say (measured: notebooks/ankle_ilc_stability.ipynb).
-|1 + K L| > 1 holds for small K only where Re L > 0: wherever the loop's phase lag passes
-90 degrees (the sensor's filter, the four samples of delay) |1 / (1 + K L)| > 1 for every
-small enough K, and at a phase crossover (L real, negative) it needs K |L| > 2, which makes
-eq. 14's admittance loop itself unstable. So with Q = I eq. 26 holds for no gain once the
-phase lag passes 180 degrees, and the paper's own assumption, a stable closed loop "with
-proper choice of the admittance feedback gain K" (section 4.8), is a separate condition:
-the Nyquist test of 1 + K L (``AdmittanceLoopIsStable``, ``AdmittanceGainMargin``). The
-learning converges all the same because Q is not I: the offset is a fit of M Gaussian
-kernels over the phase (eq. 18), a low-pass in time (``KernelFitResponse``), and with it
-the recursion is Phi_{l+1} = Q / (1 + K L) (Phi_l - ...), so the condition is
-|Q / (1 + K L)| < 1 (``StableGainRange(..., q=Q)``).
+What eq. 26 can and cannot say. |1 + K L| > 1 holds for small K only where Re L > 0:
+wherever the loop's phase lag passes 90 degrees (the sensor's filter, four or more samples of
+delay) |1 / (1 + K L)| > 1 for every small enough K, and at a phase crossover (L real,
+negative) it needs K |L| > 2, which makes eq. 14's admittance loop itself unstable. So with
+Q = I eq. 26 holds for no gain once the phase lag passes 180 degrees, and the paper's own
+assumption, a stable closed loop "with proper choice of the admittance feedback gain K"
+(section 4.8), is a separate condition: the Nyquist test of 1 + K L
+(``AdmittanceLoopIsStable``, ``AdmittanceGainMargin``). The learning converges all the same
+because Q is not I: the offset is a fit of M Gaussian kernels over the phase (eq. 18), a
+low-pass in time (``KernelFitResponse``), and with it the recursion is
+Phi_{l+1} = Q (1 + K L)^-1 (Phi_l - ...), so the condition is |Q / (1 + K L)| < 1
+(``StableGainRange(loop, q)``); ``LiftedLearningRate`` states it over one repetition of
+finite length.
+
+Measured on the default scenario (0.02-50 Hz; notebooks/ankle_ilc_stability.ipynb):
+K_s = 499.9 N/m (the knee support's 500 N/m), G(1) = 1.000; with the 1 Hz low-pass the
+admittance loop is stable for K < 5.3e-4 m/N (K L reaches -1 at 39 Hz) and eq. 26 as
+printed fails at every gain (max |1 / (1 + K L)| = 1.23 at K = 1e-4 m/N, 1.60 at 2e-4, at
+39 Hz; above 1 from 0.9 Hz), while max |Q / (1 + K L)| = 0.994 and 0.998 (near 0.8 Hz);
+unfiltered, the admittance loop is unstable above K = 1.75e-5 m/N (40 Hz; the diagram
+oscillates at 39.5 Hz, +-177 N, at K = 1e-4). Fig. 9's run decays by 0.9526 per repetition
+against 1 / (1 + K_s G(1) K) = 0.9524.
 """
 
 import copy
@@ -65,7 +77,13 @@ import typing
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, MatrixGain, TrajectorySource, VectorLogSink, ZeroOrderHold
+from pydrake.systems.primitives import (
+    ConstantVectorSource,
+    MatrixGain,
+    TrajectorySource,
+    VectorLogSink,
+    ZeroOrderHold,
+)
 from pydrake.trajectories import PiecewisePolynomial
 
 from rehab_drake.common.validation import check_int, check_positive
@@ -87,11 +105,15 @@ __all__ = [
     "HeaveLoop",
     "HeaveLoopResponse",
     "IlcLoop",
+    "ImpulseResponse",
+    "KernelFitMatrix",
     "KernelFitResponse",
     "LearningRatio",
+    "LiftedLearningRate",
     "MakeHeaveLoopDiagram",
     "MeasureHeaveForceResponse",
     "MeasureHeaveLoop",
+    "StabilityMap",
     "StableGainRange",
 ]
 
@@ -105,7 +127,7 @@ def FrequencyGrid(
     """Frequencies (Hz) for ``MeasureHeaveLoop``: harmonics of ``lowest`` (rounded so that a
     period is a whole, even number of samples), ``log_points`` log-spaced from ``lowest`` to
     the Nyquist frequency 1 / (2 time_step), and every ``spacing_hz`` on top (a dense linear
-    grid: above a few Hz the loop's delays turn its phase by about 15 degrees per Hz, and
+    grid: above a few Hz the loop's delays turn its phase by about 20 degrees per Hz, and
     the Nyquist test needs the phase between neighbours to change by much less than 180).
     The Nyquist frequency is always included."""
     check_positive("lowest", lowest, "Hz")
@@ -131,7 +153,8 @@ def _period_samples(lowest: float, time_step: float) -> int:
 class HeaveLoop:
     """What ``MakeHeaveLoopDiagram`` built: the diagram, its parts and its loggers (by name:
     ``command`` z_c (pose, 3), ``force`` and ``force_unfiltered`` per degree of freedom
-    [f_z, m_beta, m_gamma], ``plant_state``)."""
+    [f_z, m_beta, m_gamma], ``plant_state``). Call ``SetHomeState`` on a new Context: the
+    hold's default state is zero, a pose out of the workspace."""
 
     diagram: object
     station: object
@@ -140,6 +163,10 @@ class HeaveLoop:
     estop: SoftEmergencyStop
     loggers: dict
     home_pose: np.ndarray
+
+    def SetHomeState(self, root_context) -> None:
+        """Sets the commanded pose held before the first sample to the home pose."""
+        self.source.SetVectorState(self.source.GetMyMutableContextFromRoot(root_context), self.home_pose)
 
 
 def MakeHeaveLoopDiagram(scenario: AnkleIlcScenario, poses: np.ndarray) -> HeaveLoop:
@@ -186,7 +213,10 @@ def MakeHeaveLoopDiagram(scenario: AnkleIlcScenario, poses: np.ndarray) -> Heave
         b, station, estop.GetOutputPort("position"), estop.GetOutputPort("velocity"), scenario.joint_control
     )
     ports = {"command": source.get_output_port(), "plant_state": station.ports["state"]}
-    for name, wrench in (("force", station.ports["wrench"]), ("force_unfiltered", unfiltered.get_output_port())):
+    for name, wrench in (
+        ("force", station.ports["wrench"]),
+        ("force_unfiltered", unfiltered.get_output_port()),
+    ):
         gain = b.AddNamedSystem(f"{name}_per_dof", MatrixGain(DOF_FROM_WRENCH))
         b.Connect(wrench, gain.get_input_port())
         ports[name] = gain.get_output_port()
@@ -204,18 +234,23 @@ class HeaveLoopResponse:
     Attributes:
         frequencies: (n,) Hz, harmonics of the lowest, the Nyquist frequency last.
         force: (n,) complex, R = F_z / z_c in N/m with the scenario's sensor: the response
-            from the commanded heave (q_c's place) to the force the memory reads, every
+            from the commanded heave (q_c's place) to the force the memory reads, with every
             delay of the loop but the memory's own sample.
         force_unfiltered: (n,) complex, the same with the sensor's low-pass removed.
         heave: (n,) complex, the platform's measured heave over z_c: eq. 20's G with the
             command's and the emergency stop's samples.
+        step_force, step_force_unfiltered: (m,) the force's response to a unit step of z_c
+            (N/m), one sample every ``time_step`` from the step's first sample, the first
+            ``step_time`` s: the same loop in the time domain (its differences are the
+            impulse response, ``ImpulseResponse``).
+        step_heave: (m,) the measured heave's unit step response.
         static_stiffness: K_s, N/m: the static force over the static measured heave.
         static_gain: G(1): the static measured heave over the commanded offset.
         static_response: R(1) = K_s G(1), N/m.
         knee_stiffness: the foot's ``knee_vertical_stiffness`` in the run, N/m.
         time_step: h, s.
         amplitude: the multisine's amplitude per frequency, m.
-        offset: the static offset of z_c, m.
+        offset: the static offset of z_c (the step), m.
         distortion: the largest force at a harmonic that was not excited over the smallest at
             one that was (with the scenario's sensor): what is not linear response.
         simulated_s, wall_s: the run's simulated and wall-clock time, s.
@@ -225,6 +260,9 @@ class HeaveLoopResponse:
     force: np.ndarray
     force_unfiltered: np.ndarray
     heave: np.ndarray
+    step_force: np.ndarray
+    step_force_unfiltered: np.ndarray
+    step_heave: np.ndarray
     static_stiffness: float
     static_gain: float
     static_response: float
@@ -242,8 +280,7 @@ def _multisine(bins, n, peak, max_step, seed, trials=24):
     sets) that keep the peak and the largest step low, and the amplitude that bounds them
     by ``peak`` and ``max_step``. Returns (one period (n,), amplitude)."""
     rng = np.random.default_rng(seed)
-    k = np.arange(n)
-    arg = 2.0 * np.pi * np.outer(k, bins) / n
+    arg = 2.0 * np.pi * np.outer(np.arange(n), bins) / n
     best = None
     for _ in range(trials):
         phases = rng.uniform(0.0, 2.0 * np.pi, bins.size)
@@ -261,23 +298,25 @@ def MeasureHeaveLoop(
     peak: float = 3e-3,
     offset: float = 2e-3,
     rest: float = 2.0,
+    step_time: float = 2.5,
     wait: float = 3.0,
 ) -> HeaveLoopResponse:
     """Measures the heave loop of ``MakeAnkleIlcDiagram(scenario)`` without the ILC.
 
     The platform rests at home for ``rest`` s (at least ``scenario.settle_time``: the sensor
-    is tared as in the experiment), then z_c = home + ``offset`` + a multisine at
-    ``frequencies`` (default ``FrequencyGrid()``; snapped to the harmonics of the lowest,
-    the Nyquist frequency added) of peak ``peak`` (its steps also within half the
-    command's joint rate limit) fades in over 0.5 s; after ``wait`` s more one period is
-    recorded. Beta and gamma stay 0. Costs one period of the lowest frequency plus
-    rest + wait of simulated time (0.02 Hz: 55 s, about 15 s of wall time).
+    is tared as in the experiment); z_c then steps by ``offset`` and the step response is
+    recorded for ``step_time`` s; then a multisine at ``frequencies`` (default
+    ``FrequencyGrid()``; snapped to the harmonics of the lowest, the Nyquist frequency
+    added) of peak ``peak`` (its steps also within half the command's joint rate limit)
+    fades in over 0.5 s on top of the offset, and after ``wait`` s more one period is
+    recorded. Beta and gamma stay 0. Simulates rest + step_time + wait + one period of the
+    lowest frequency (0.02 Hz: 57.5 s, about 10-15 s of wall time).
 
     Raises:
         RuntimeError: the command clamped or rate-limited the input (lower ``peak``).
     """
     h = scenario.dmp.time_step
-    freqs = FrequencyGrid() if frequencies is None else np.asarray(frequencies, dtype=float)
+    freqs = FrequencyGrid(time_step=h) if frequencies is None else np.asarray(frequencies, dtype=float)
     if freqs.ndim != 1 or freqs.size == 0 or not np.all(freqs > 0) or freqs.max() > 0.5 / h + 1e-9:
         raise ValueError(f"frequencies must be in (0, {0.5 / h:g}] Hz, got {frequencies!r}")
     check_positive("peak", peak, "m")
@@ -285,6 +324,7 @@ def MeasureHeaveLoop(
         raise ValueError(f"offset must be in (0, 0.02] m, got {offset}")
     if rest < scenario.settle_time:
         raise ValueError(f"rest must be at least scenario.settle_time ({scenario.settle_time} s), got {rest}")
+    check_positive("step_time", step_time, "s")
     check_positive("wait", wait, "s")
     n = _period_samples(freqs.min(), h)
     bins = np.unique(np.concatenate([np.round(freqs * n * h).astype(int), [n // 2]]))
@@ -293,22 +333,27 @@ def MeasureHeaveLoop(
     home = kin.home_pose
     dq_dz = np.abs(kin.inverse(home + [1e-4, 0, 0]) - kin.inverse(home)).max() / 1e-4
     max_step = 0.5 * Ankle3PrsWorkspaceCommand(kin).params.max_joint_speed * h / dq_dz
+    if offset > max_step:
+        raise ValueError(
+            f"offset must be at most {max_step:.4g} m (half the command's rate limit), got {offset}"
+        )
     period, amplitude = _multisine(bins, n, peak, max_step, scenario.random_seed)
-    k_start = int(round(rest / h))
-    k_record = k_start + int(round(wait / h))
+    k_step = int(round(rest / h))
+    m = int(round(step_time / h))
+    k_sine = k_step + m
+    k_record = k_sine + int(round(wait / h))
     total = k_record + n + 1
     k = np.arange(total)
-    ramp = np.clip((k - k_start) * h / 0.5, 0.0, 1.0)
+    ramp = np.clip((k - k_sine) * h / 0.5, 0.0, 1.0)
     ramp = ramp**3 * (10.0 - 15.0 * ramp + 6.0 * ramp**2)
-    z = ramp * (offset + amplitude * period[np.maximum(k - k_start, 0) % n])
-    poses = np.zeros((total, 3))
-    poses[:, 0] = home[0] + z
-    poses[:, 1:] = home[1:]
+    z = np.where(k >= k_step, offset, 0.0) + ramp * amplitude * period[np.maximum(k - k_sine, 0) % n]
+    poses = np.tile(home, (total, 1))
+    poses[:, 0] += z
     loop = MakeHeaveLoopDiagram(scenario, poses)
     simulator = Simulator(loop.diagram)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
     root = simulator.get_mutable_context()
-    loop.source.SetVectorState(loop.source.GetMyMutableContextFromRoot(root), home)
+    loop.SetHomeState(root)
     start = time.perf_counter()
     simulator.AdvanceTo((total - 1) * h)
     wall = time.perf_counter() - start
@@ -321,43 +366,50 @@ def MeasureHeaveLoop(
             f"lower peak ({peak} m)"
         )
     logs = {name: logger.FindLog(root) for name, logger in loop.loggers.items()}
-    times = logs["force"].sample_times()
-    i_rest = np.searchsorted(times, (k_start - 0.5) * h)
-    i0 = np.searchsorted(times, (k_record - 0.5) * h)
+    command = logs["command"].data()[0] - home[0]
+    # the log's first sample of the step (the hold's state, as the memory's q_c would be)
+    i_step = int(np.argmax(command > 0.5 * offset))
+    i_rest = slice(i_step - 20, i_step)
+    i0 = i_step + (k_record - k_step)
     record = slice(i0, i0 + n)
     plant = loop.station.plant
     plant_context = plant.CreateDefaultContext()
     states = logs["plant_state"].data()
-    rows = list(range(i_rest - 20, i_rest)) + list(range(i0, i0 + n))
-    heave = np.empty(len(rows))
-    for j, i in enumerate(rows):
-        plant.SetPositions(plant_context, states[: plant.num_positions(), i])
-        heave[j] = PlatformPoseFromPlant(plant, plant_context, loop.station.robot)[0][0]
-    z_rest, z_meas = heave[:20].mean(), heave[20:]
-    signals = {
-        "command": logs["command"].data()[0],
-        "force": logs["force"].data()[0],
-        "force_unfiltered": logs["force_unfiltered"].data()[0],
-    }
+    nq = plant.num_positions()
+
+    def heave(rows):
+        out = np.empty(len(rows))
+        for j, i in enumerate(rows):
+            plant.SetPositions(plant_context, states[:nq, i])
+            out[j] = PlatformPoseFromPlant(plant, plant_context, loop.station.robot)[0][0]
+        return out
+
+    z_rest = heave(range(i_step - 20, i_step)).mean()
+    z_step = heave(range(i_step, i_step + m)) - z_rest
+    z_record = heave(range(i0, i0 + n)) - z_rest
+    signals = {"force": logs["force"].data()[0], "force_unfiltered": logs["force_unfiltered"].data()[0]}
+    rest_force = {name: s[i_rest].mean() for name, s in signals.items()}
     spectra = {name: np.fft.rfft(s[record]) / n for name, s in signals.items()}
-    spectra["heave"] = np.fft.rfft(z_meas) / n
-    u = spectra["command"][bins]
-    f_rest = signals["force"][i_rest - 20 : i_rest].mean()
-    static_heave = z_meas.mean() - z_rest
-    static_force = signals["force"][record].mean() - f_rest
-    commanded = signals["command"][record].mean() - home[0]
+    spectra["heave"] = np.fft.rfft(z_record) / n
+    u = (np.fft.rfft(command[record]) / n)[bins]
+    static_force = signals["force"][record].mean() - rest_force["force"]
+    commanded = command[record].mean()
     others = np.ones(n // 2 + 1, dtype=bool)
     others[bins] = False
     others[0] = False
-    force_bins = np.abs(spectra["force"][bins])
-    distortion = np.abs(spectra["force"][others]).max() / force_bins.min() if np.any(others) else 0.0
+    smallest = np.abs(spectra["force"][bins]).min()
+    distortion = np.abs(spectra["force"][others]).max() / smallest if np.any(others) else 0.0
+    steps = {name: (s[i_step : i_step + m] - rest_force[name]) / offset for name, s in signals.items()}
     return HeaveLoopResponse(
         frequencies=bins / (n * h),
         force=spectra["force"][bins] / u,
         force_unfiltered=spectra["force_unfiltered"][bins] / u,
         heave=spectra["heave"][bins] / u,
-        static_stiffness=float(static_force / static_heave),
-        static_gain=float(static_heave / commanded),
+        step_force=steps["force"],
+        step_force_unfiltered=steps["force_unfiltered"],
+        step_heave=z_step / offset,
+        static_stiffness=float(static_force / z_record.mean()),
+        static_gain=float(z_record.mean() / commanded),
         static_response=float(static_force / commanded),
         knee_stiffness=float(scenario.foot.knee_vertical_stiffness),
         time_step=float(h),
@@ -394,20 +446,36 @@ def LearningRatio(loop, gain, q=1.0):
     return np.asarray(q) / (1.0 + gain[..., None] * loop) if gain.ndim else q / (1.0 + float(gain) * loop)
 
 
+def _Winding(d) -> np.ndarray:
+    """The phase change of 1 + K L over the last axis, from w = 0 (phase 0) to pi."""
+    return np.angle(d[..., 0]) + np.sum(np.angle(d[..., 1:] / d[..., :-1]), axis=-1)
+
+
 def AdmittanceLoopIsStable(loop, gain: float, static_response: typing.Optional[float] = None) -> bool:
     """Nyquist's test of eq. 14's admittance loop q_c = ... + K e_q closed through ``loop``
-    (per unit gain, at increasing frequencies from near 0 to the Nyquist frequency):
-    L is stable, so 1 + K L has no zero outside the unit circle iff its phase, followed from
-    w = 0 (where 1 + K L(1) > 0) to w = pi, returns to where it started (zero winding).
-    ``static_response`` (R(1)) checks the start; by default the lowest frequency must be
-    low enough that 1 + K L stays in the right half-plane up to it. The grid must be dense
-    enough that the phase of 1 + K L changes by less than 180 degrees between neighbours."""
-    d = 1.0 + float(gain) * np.asarray(loop)
+    (per unit gain, at increasing frequencies from near 0 to the Nyquist frequency, e.g.
+    ``IlcLoop`` of ``MeasureHeaveLoop``'s): L is stable, so 1 + K L has no zero outside the
+    unit circle iff its phase, followed from w = 0 (where 1 + K L(1) > 0) to w = pi,
+    returns to where it started (zero winding). ``static_response`` (R(1)) checks the start;
+    by default the lowest frequency must be low enough that 1 + K L stays in the right
+    half-plane up to it. The grid must be dense enough that the phase of 1 + K L changes
+    by less than 180 degrees between neighbours (``FrequencyGrid``)."""
     if static_response is not None and not 1.0 + gain * static_response > 0.0:
         return False
-    start = np.angle(d[0])  # from w = 0 (phase 0) to the lowest frequency, the short way
-    winding = start + np.sum(np.angle(d[1:] / d[:-1]))
-    return bool(abs(winding) < 0.5 * np.pi)
+    d = 1.0 + float(gain) * np.asarray(loop)
+    return bool(abs(_Winding(d)) < 0.5 * np.pi)
+
+
+def StabilityMap(loops, gains, q=1.0) -> typing.Tuple[np.ndarray, np.ndarray]:
+    """Eq. 26 and the admittance loop over a grid: for open loops ``loops`` (nk, n) (per unit
+    gain, one per row, e.g. per knee stiffness; ``IlcLoop``) and ``gains`` (ng,) m/N,
+    (max over the frequencies of |q / (1 + K L)| (nk, ng), the admittance loop is stable
+    (nk, ng), ``AdmittanceLoopIsStable``). ``q``: eq. 23's Q (1: the paper's Q = I)."""
+    loops = np.atleast_2d(np.asarray(loops))
+    gains = np.atleast_1d(np.asarray(gains, dtype=float))
+    d = 1.0 + gains[None, :, None] * loops[:, None, :]
+    ratio = np.abs(np.asarray(q) / d).max(axis=-1)
+    return ratio, np.abs(_Winding(d)) < 0.5 * np.pi
 
 
 def AdmittanceGainMargin(frequencies, loop) -> typing.Tuple[float, float]:
@@ -431,18 +499,17 @@ def AdmittanceGainMargin(frequencies, loop) -> typing.Tuple[float, float]:
 
 
 def StableGainRange(loop, q=1.0, gains=None, static_response=None):
-    """The gains K (m/N) of the largest run in ``gains`` (default 1e-7..1e-1, 1201 log-spaced)
-    for which both hold: eq. 14's admittance loop is stable (``AdmittanceLoopIsStable``) and
-    max over the frequencies of |q / (1 + K L)| < 1 (eq. 26 with eq. 23's Q; q = 1 is eq. 26
-    as printed). Returns (K_low, K_high), or None if no gain of the grid satisfies both."""
+    """The gains K (m/N) of the longest run in ``gains`` (default 1e-7..1e-1, 1201
+    log-spaced) for which both hold: eq. 14's admittance loop is stable
+    (``AdmittanceLoopIsStable``) and max over the frequencies of |q / (1 + K L)| < 1
+    (eq. 26 with eq. 23's Q; q = 1 is eq. 26 as printed). Returns (K_low, K_high) (K_low =
+    ``gains[0]``: no lower bound within the grid), or None if no gain of the grid satisfies
+    both."""
     gains = np.logspace(-7, -1, 1201) if gains is None else np.asarray(gains, dtype=float)
-    ok = np.array(
-        [
-            AdmittanceLoopIsStable(loop, k, static_response)
-            and np.abs(LearningRatio(loop, k, q)).max() < 1.0
-            for k in gains
-        ]
-    )
+    ratio, stable = StabilityMap(loop, gains, q)
+    ok = stable[0] & (ratio[0] < 1.0)
+    if static_response is not None:
+        ok &= 1.0 + gains * static_response > 0.0
     if not ok.any():
         return None
     runs, start = [], None
@@ -456,20 +523,16 @@ def StableGainRange(loop, q=1.0, gains=None, static_response=None):
     return float(gains[lo]), float(gains[hi])
 
 
-def KernelFitResponse(
-    frequencies, ilc: IlcOffsetParams, repetition_time: float, time_step: float = 0.01, middle: float = 0.5
-):
-    """Eq. 23's Q as a frequency response: how much of a sinusoid of each frequency (Hz) the
-    memory's offset keeps after one fit (eqs. 18-19), over a repetition at the nominal speed.
+def KernelFitMatrix(ilc: IlcOffsetParams, repetition_time: float, time_step: float = 0.01):
+    """Eq. 23's Q over one repetition at the nominal speed, as the memory computes it:
+    (r (T, M), p (M, T)) with Q = r p (T, T), T = repetition_time / time_step samples.
 
-    The regressors are IlcOffsetMemory's own (``EvalOffset`` of a memory with one degree of
-    freedom per kernel, identity weights), sampled at the phase chi_t = exp(-alpha_x t / tau)
-    every ``time_step`` over ``repetition_time`` = tau, with the memory's weights (the
-    nominal time each step advanced: equal here) and ridge. Q is a projection, not a filter:
-    the result is the least-squares complex gain of the fit of e^{jwt} against e^{jwt} over
-    the ``middle`` fraction of the repetition (its ends, where the kernels thin out, left
-    out)."""
-    f = np.asarray(frequencies, dtype=float)
+    r holds IlcOffsetMemory's own kernels r(chi_t) of eq. 18 (``EvalOffset`` of a memory
+    with one degree of freedom per kernel, identity weights) at chi_t = exp(-alpha_x t /
+    tau), t = h, 2h, ..., tau; p = (r^T w r + ridge)^-1 r^T w is eq. 19's least squares with
+    the memory's weights w (the nominal time each step advanced: equal at the nominal
+    speed) and ridge (relative to the mean diagonal, as the memory's)."""
+    check_positive("repetition_time", repetition_time, "s")
     m = ilc.n_basis
     params = IlcOffsetParams(
         gain=(1.0,) * m,
@@ -481,26 +544,97 @@ def KernelFitResponse(
         ridge=ilc.ridge,
         time_step=ilc.time_step,
     )
-    memory = IlcOffsetMemory(params)
     t = np.arange(1, int(round(repetition_time / time_step)) + 1) * time_step
     chi = np.exp(-ilc.alpha_x * t / repetition_time)
-    r = memory.EvalOffset(np.eye(m), chi)  # (T, M): the kernels r(chi_t) of eq. 18
+    r = IlcOffsetMemory(params).EvalOffset(np.eye(m), chi)
     a = r.T @ r
     a += ilc.ridge * max(np.trace(a) / m, 1e-12) * np.eye(m)
-    signals = np.exp(2j * np.pi * np.outer(t, f))  # (T, n)
-    fitted = r @ np.linalg.solve(a, r.T @ signals)
+    return r, np.linalg.solve(a, r.T)
+
+
+def KernelFitResponse(
+    frequencies, ilc: IlcOffsetParams, repetition_time: float, time_step: float = 0.01, middle: float = 1.0
+):
+    """Eq. 23's Q as a frequency response: how much of a sinusoid of each frequency (Hz) the
+    memory's offset keeps after one fit (eqs. 18-19, ``KernelFitMatrix``). Q is a projection
+    over the repetition, not a filter: the result is the least-squares complex gain of the
+    fit of e^{jwt} against e^{jwt} over the ``middle`` fraction of the repetition (its ends,
+    where the kernels thin out, left out). About 1 up to the kernels' spacing's Nyquist
+    frequency (M - 1) / (2 tau), about 0 above it."""
+    f = np.asarray(frequencies, dtype=float)
+    r, p = KernelFitMatrix(ilc, repetition_time, time_step)
+    t = np.arange(1, r.shape[0] + 1) * time_step
+    signals = np.exp(2j * np.pi * np.outer(t, f))
+    fitted = r @ (p @ signals)
     lo = int(round(0.5 * (1.0 - middle) * t.size))
     keep = slice(lo, t.size - lo)
     s, y = signals[keep], fitted[keep]
     return np.sum(np.conj(s) * y, axis=0) / np.sum(np.abs(s) ** 2, axis=0)
 
 
-def ForceResponseAtKneeStiffness(a: HeaveLoopResponse, b: HeaveLoopResponse, knee_stiffness, unfiltered=False):
+def ImpulseResponse(step_response) -> np.ndarray:
+    """The unit pulse response from a unit step response (its first differences)."""
+    s = np.asarray(step_response, dtype=float)
+    return np.diff(np.r_[0.0, s])
+
+
+def LiftedLearningRate(
+    step_response,
+    gain: float,
+    ilc: IlcOffsetParams,
+    repetition_time: float,
+    time_step: float = 0.01,
+    delay_samples: int = ILC_DELAY_SAMPLES,
+) -> typing.Tuple[float, float]:
+    """Eqs. 22-25 over one repetition in the time domain ("lifted"), without eq. 26's
+    frequency-by-frequency reading: (spectral radius, 2-norm) of the map from one
+    repetition's offset to the next, phi_{l+1} = Q (I + K L)^-1 phi_l + const.
+
+    L (T, T) is the lower-triangular Toeplitz matrix of the loop's pulse response (from
+    ``step_response``, per unit of z_c, delayed by the memory's ``delay_samples``; zero
+    after the step record, which must have settled), K = ``gain``, Q =
+    ``KernelFitMatrix``. Derivation (F_d = 0): the memory commands u_l = phi_l + K e_l, the
+    force it reads is F_l = L u_l + f_0 (f_0: the response to q_DMP), e_l = -F_l, so
+    u_l = (I + K L)^-1 (phi_l - K f_0), and eq. 19 fits phi_{l+1} = Q u_l. The spectral
+    radius is the error's asymptotic ratio per repetition; a 2-norm below 1 makes it fall
+    in every repetition (monotone, in the l2 norm over the repetition). Both are inf if the
+    admittance loop diverges within the repetition."""
+    from scipy.linalg import solve_triangular
+
+    r, p = KernelFitMatrix(ilc, repetition_time, time_step)
+    t = r.shape[0]
+    pulse = np.zeros(t)
+    hp = ImpulseResponse(step_response)[: max(t - delay_samples, 0)]
+    pulse[delay_samples : delay_samples + hp.size] = hp
+    lower = np.eye(t) + float(gain) * _Toeplitz(pulse)
+    with np.errstate(all="ignore"):
+        x = solve_triangular(lower, r, lower=True)  # (I + K L)^-1 r
+        y = solve_triangular(lower, p.T, lower=True, trans="T").T  # p (I + K L)^-1
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))):
+            return math.inf, math.inf
+        radius = float(np.abs(np.linalg.eigvals(p @ x)).max())  # the nonzero eigenvalues of Q (I + K L)^-1
+        _, upper = np.linalg.qr(r)
+        norm = float(np.linalg.norm(upper @ y, 2))  # ||r y||_2 = ||R y||_2, r = U R
+    return (radius, norm) if math.isfinite(radius) and math.isfinite(norm) else (math.inf, math.inf)
+
+
+def _Toeplitz(column) -> np.ndarray:
+    """The lower-triangular Toeplitz matrix of ``column``: A[i, j] = column[i - j], i >= j."""
+    c = np.asarray(column, dtype=float)
+    i = np.arange(c.size)
+    d = i[:, None] - i[None, :]
+    return np.where(d >= 0, c[np.clip(d, 0, None)], 0.0)
+
+
+def ForceResponseAtKneeStiffness(
+    a: HeaveLoopResponse, b: HeaveLoopResponse, knee_stiffness, unfiltered=False
+):
     """R at another knee stiffness k (N/m), affine in k from two measurements at k_a and
     k_b (same frequencies): R(k) = R_a + (k - k_a) (R_b - R_a) / (k_b - k_a). The knee
     support is a linear spring on the heaving boot (``FootParams.knee_vertical_stiffness``),
     so its force is affine in k; what the robot's tracking G loses to the load is a
-    first-order effect (kp = 2e5 N/m per leg against at most a few 1e3 N/m). Returns
+    first-order effect (kp = 2e5 N/m per leg against at most a few 1e3 N/m; measured: G
+    changes by at most 0.17 % from 500 to 1500 N/m). Returns
     (len(k), n) for an array k, (n,) for a scalar."""
     if a.frequencies.shape != b.frequencies.shape or not np.allclose(a.frequencies, b.frequencies):
         raise ValueError("a and b must be measured at the same frequencies")
@@ -509,4 +643,8 @@ def ForceResponseAtKneeStiffness(a: HeaveLoopResponse, b: HeaveLoopResponse, kne
     ra, rb = (a.force_unfiltered, b.force_unfiltered) if unfiltered else (a.force, b.force)
     k = np.asarray(knee_stiffness, dtype=float)
     slope = (rb - ra) / (b.knee_stiffness - a.knee_stiffness)
-    return ra + (k[..., None] - a.knee_stiffness) * slope if k.ndim else ra + (float(k) - a.knee_stiffness) * slope
+    return (
+        ra + (k[..., None] - a.knee_stiffness) * slope
+        if k.ndim
+        else ra + (float(k) - a.knee_stiffness) * slope
+    )
