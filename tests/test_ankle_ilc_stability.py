@@ -20,7 +20,6 @@ import numpy as np
 import pytest
 
 from rehab_drake.diagrams.ankle_ilc import stability as st
-from rehab_drake.diagrams.ankle_ilc.scenario import AnkleIlcScenario
 from rehab_drake.systems.ilc import IlcOffsetParams
 
 NOTEBOOK = Path(__file__).resolve().parents[1] / "notebooks" / "ankle_ilc_stability.ipynb"
@@ -30,7 +29,7 @@ GAINS = sorted({IlcOffsetParams().gain[0], 2.0e-4})
 
 @pytest.fixture(scope="module")
 def scenario():
-    return AnkleIlcScenario()
+    return st.AnalysisScenario()
 
 
 @pytest.fixture(scope="module")
@@ -71,7 +70,7 @@ def test_the_measurement_is_linear_and_the_step_agrees(measured):
 def test_another_tone_set_gives_the_same_response(measured):
     """The response does not depend on which frequencies are excited together (linearity),
     through the (frequencies, response) wrapper."""
-    f, response = st.MeasureHeaveForceResponse(AnkleIlcScenario(), np.arange(0.5, 50.01, 2.5))
+    f, response = st.MeasureHeaveForceResponse(st.AnalysisScenario(), np.arange(0.5, 50.01, 2.5))
     assert f[-1] == pytest.approx(50.0)
     common = np.isin(np.round(measured.frequencies, 6), np.round(f, 6))
     assert common.sum() >= 10

@@ -82,7 +82,7 @@ button_presses: []
 settle_time: 1.5
 max_duration: 0.0
 plant_config:
-  time_step: 0.002
+  time_step: 0.005
   use_sampled_output_ports: true
   penetration_allowance: 0.001
   stiction_tolerance: 0.0001

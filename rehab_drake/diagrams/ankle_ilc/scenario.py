@@ -86,8 +86,13 @@ class AnkleIlcScenario:
         max_duration: the longest the run may simulate, s; 0 (the default) takes three
             times the nominal duration. The run otherwise ends with the DMP's last
             repetition; a button never released, or a phase held by a fault, ends it here.
-        plant_config: the discrete plant, 2 ms (the loop gap stays under 10 um with the
-            foot; docs/ankle_3prs.md).
+        plant_config: the discrete plant, 5 ms: on the default three-degree-of-freedom
+            exercise the loop gap stays under 2.9 um (10 um allowed) and the run is 11.2x
+            real time against 7.0x at 2 ms (benchmarks/bench_ankle_ilc.py, 4 repetitions);
+            Fig. 9's peak forces move by at most 0.1 N (0.6 %) from the 2 ms run's and the
+            same repetition is the first under the threshold; the joints track within
+            0.036 mm RMSE (0.015 mm at 2 ms). The injured foot needs 2 ms
+            (docs/ankle_3prs.md: 2.1e-5 m at 5 ms).
         simulator_config, visualization, random_seed: Drake's configs and the noise seed.
     """
 
@@ -106,7 +111,7 @@ class AnkleIlcScenario:
     settle_time: float = 1.5
     max_duration: float = 0.0
     plant_config: MultibodyPlantConfig = dc.field(
-        default_factory=lambda: MultibodyPlantConfig(time_step=0.002, discrete_contact_approximation="sap")
+        default_factory=lambda: MultibodyPlantConfig(time_step=0.005, discrete_contact_approximation="sap")
     )
     simulator_config: SimulatorConfig = dc.field(default_factory=SimulatorConfig)
     visualization: VisualizationConfig = dc.field(

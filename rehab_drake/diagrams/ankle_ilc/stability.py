@@ -12,7 +12,7 @@ The loop the learning sees. In ``MakeAnkleIlcDiagram`` the heave command runs
 
     IlcOffsetMemory (q_c, state) -> Ankle3PrsWorkspaceCommand (IK, state)
         -> SoftEmergencyStop (state) -> joint control (the plant's PD, the 100 Hz integral)
-        -> plant (robot + foot, 2 ms) -> ForceTorqueSensor (ZOH, tare, low-pass)
+        -> plant (robot + foot, the scenario's step) -> ForceTorqueSensor (ZOH, tare, low-pass)
         -> force per degree of freedom -> IlcOffsetMemory
 
 ``MakeHeaveLoopDiagram`` builds that chain from the same scenario with the memory replaced by
@@ -97,6 +97,8 @@ from rehab_drake.systems.ilc import IlcOffsetMemory, IlcOffsetParams
 from rehab_drake.systems.workspace_command import Ankle3PrsWorkspaceCommand
 
 __all__ = [
+    "ANALYSIS_TIME_STEP",
+    "AnalysisScenario",
     "ILC_DELAY_SAMPLES",
     "AdmittanceGainMargin",
     "AdmittanceLoopIsStable",
@@ -116,6 +118,22 @@ __all__ = [
     "StabilityMap",
     "StableGainRange",
 ]
+
+#: The plant step of the analysis, s: the loop's response near 40 Hz (where the admittance
+#: loop crosses -1) needs the plant resolved finer than the 5 ms the experiment runs at
+#: (measured at 5 ms: a distortion of 1.6e-3 against 1.7e-5 at 2 ms); below 1 Hz the two
+#: steps agree (Fig. 9's peak forces within 0.6 %).
+ANALYSIS_TIME_STEP = 0.002
+
+
+def AnalysisScenario(scenario: typing.Optional[AnkleIlcScenario] = None) -> AnkleIlcScenario:
+    """``scenario`` (default the packaged one's defaults) with the plant at
+    ANALYSIS_TIME_STEP, its other fields unchanged."""
+    scenario = AnkleIlcScenario() if scenario is None else scenario
+    plant = copy.deepcopy(scenario.plant_config)
+    plant.time_step = ANALYSIS_TIME_STEP
+    return dc.replace(scenario, plant_config=plant)
+
 
 #: Samples by which IlcOffsetMemory's command q_c lags the force it read (its output is state).
 ILC_DELAY_SAMPLES = 1
