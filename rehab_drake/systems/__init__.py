@@ -37,6 +37,7 @@ from rehab_drake.systems.joint_control import (
     JointPidParams,
     JointTrackingStatistics,
 )
+from rehab_drake.systems.path_frame import CirclePath, PathFrame, PathFrameParams
 from rehab_drake.systems.rdmp import RdmpParams, ReversibleDmp
 from rehab_drake.systems.workspace_command import Ankle3PrsWorkspaceCommand, Ankle3PrsWorkspaceCommandParams
 
@@ -50,6 +51,7 @@ __all__ = [
     "Ankle3PrsJointControlParams",
     "CalcJointTrackingStatistics",
     "CanonicalSystem",
+    "CirclePath",
     "DesiredForceProfile",
     "DesiredForceProfile_",
     "ForceTorqueSensor",
@@ -61,6 +63,8 @@ __all__ = [
     "JointPidIntegral",
     "JointPidParams",
     "JointTrackingStatistics",
+    "PathFrame",
+    "PathFrameParams",
     "PhaseStep",
     "PhaseStoppingDmp",
     "PhaseStoppingDmpParams",
