@@ -151,13 +151,23 @@ class IlcOffsetMemory(LeafSystem):
     continuously and the hand-back makes no jump (a command frozen at the press would jump
     by K times the force's change when the exercise resumes). Before the first active sample
     (e.g. while the foot settles and the sensor is tared) the memory holds its initial
-    command. A
-    threshold below the resting force (|e_q| above it at the very first sample, chi = 1 at
-    rest) would adapt at rest and stop the phase for ever: it raises a RuntimeError naming
-    ``threshold``. Outputs are state (one step behind the inputs), so no algebraic loop.
+    command. A threshold below the resting force (|e_q| above it at the first active
+    sample, chi = 1 at rest) would adapt at rest and stop the phase for ever: it raises a
+    RuntimeError naming ``threshold``. Outputs are state (one step behind the inputs), so no
+    algebraic loop.
+
+    Stability (section 4.8). Against a stiffness K_s the force falls by eq. 25's
+    1 / (1 + K_s K) per repetition at low frequency (measured on the 3-PRS with the foot:
+    0.9526 against 0.9524 predicted). Eq. 26 as printed (Q = I) cannot hold for a loop with
+    lag; it is the least-squares fit of eq. 19 over M kernels, a low-pass in the phase (eq.
+    23's Q), that makes the learning converge, and eq. 14's feedback within the repetition
+    must itself be stable (on the 3-PRS a low-passed force sensor is needed):
+    notebooks/ankle_ilc_stability.ipynb.
 
     Args:
         params: see IlcOffsetParams (its length n sets the ports' sizes).
+        initial_position: (n,) the command before the first active sample (default zeros;
+            the ankle experiment passes the robot's home pose).
 
     References:
         Abu-Dakka et al., "Passive Exercise Adaptation for Ankle Rehabilitation Based on
