@@ -12,6 +12,11 @@ numerical functions follow scikit-learn and numpy (``nu_law``); functions that b
 Drake objects are PascalCase (``AddForceTorqueSensor``).
 """
 
+from rehab_drake.systems.adaptive_impedance import (
+    AdaptiveImpedanceController,
+    AdaptiveImpedanceParams,
+    lyapunov_function,
+)
 from rehab_drake.systems.canonical import CanonicalSystem, PhaseStep, phase_stop_nu
 from rehab_drake.systems.dmp import PhaseStoppingDmp, PhaseStoppingDmpParams
 from rehab_drake.systems.emergency_stop import SoftEmergencyStop, SoftEmergencyStopParams
@@ -42,6 +47,8 @@ from rehab_drake.systems.rdmp import RdmpParams, ReversibleDmp
 from rehab_drake.systems.workspace_command import Ankle3PrsWorkspaceCommand, Ankle3PrsWorkspaceCommandParams
 
 __all__ = [
+    "AdaptiveImpedanceController",
+    "AdaptiveImpedanceParams",
     "PAPER_001_TABLE2",
     "AddAnkle3PrsJointControl",
     "AddForceTorqueSensor",
@@ -76,6 +83,7 @@ __all__ = [
     "SoftEmergencyStop",
     "SoftEmergencyStopParams",
     "WeldWrench",
+    "lyapunov_function",
     "nu_law",
     "phase_stop_nu",
 ]
