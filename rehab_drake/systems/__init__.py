@@ -43,10 +43,16 @@ from rehab_drake.systems.joint_control import (
     JointTrackingStatistics,
 )
 from rehab_drake.systems.path_frame import CirclePath, PathFrame, PathFrameParams
+from rehab_drake.systems.path_learner import (
+    PAPER_003_DESIRED_FORCES,
+    PathLearnerParams,
+    PathTrajectoryLearner,
+)
 from rehab_drake.systems.rdmp import RdmpParams, ReversibleDmp
 from rehab_drake.systems.workspace_command import Ankle3PrsWorkspaceCommand, Ankle3PrsWorkspaceCommandParams
 
 __all__ = [
+    "PAPER_003_DESIRED_FORCES",
     "AdaptiveImpedanceController",
     "AdaptiveImpedanceParams",
     "PAPER_001_TABLE2",
@@ -72,6 +78,8 @@ __all__ = [
     "JointTrackingStatistics",
     "PathFrame",
     "PathFrameParams",
+    "PathLearnerParams",
+    "PathTrajectoryLearner",
     "PhaseStep",
     "PhaseStoppingDmp",
     "PhaseStoppingDmpParams",
