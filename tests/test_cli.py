@@ -11,7 +11,9 @@ from rehab_drake.systems import GateParams
 
 def test_registry_finds_every_experiment_folder():
     experiments = Experiments()
-    assert {"ankle-ilc", "ankle-self-paced", "knee-self-paced", "synthetic-self-paced"} <= set(experiments)
+    assert {"ankle-ilc", "ankle-self-paced", "hman-path", "knee-self-paced", "synthetic-self-paced"} <= set(
+        experiments
+    )
     assert DEFAULT_EXPERIMENT in experiments
     for name, e in experiments.items():
         assert e.name == name and e.scenario_file.is_file()
@@ -19,7 +21,8 @@ def test_registry_finds_every_experiment_folder():
         scenario = e.load_scenario()
         assert ConfigToYaml(scenario) == ConfigToYaml(type(scenario)())
     with pytest.raises(
-        ValueError, match="unknown experiment .nope.; known: ankle-ilc, ankle-self-paced, knee-self-paced"
+        ValueError,
+        match="unknown experiment .nope.; known: ankle-ilc, ankle-self-paced, hman-path, knee-self-paced",
     ):
         GetExperiment("nope")
     with pytest.raises(ValueError, match="lowercase words"):

@@ -1,0 +1,51 @@
+"""Paper 003's first experiment on the H-MAN (sections 3-4): path control with adaptive
+impedance in the path frame (eqs. 13-20) and iterative trajectory learning (eq. 24) in the
+three modes (zero, assistive -2 N, resistive +3 N), the user's arm moving toward its own
+path (eq. 11) under an unknown disturbance (eq. 12), against fixed impedance (section 4.5).
+
+    plant -> [X, Xdot] -> PathFrame (eq. 25's circle) -> e, e_dot, R
+    HumanPathForce f_h -> PathTrajectoryLearner -> delta_t, [X_d, Xdot_d] -> disturbance
+    e - [delta_t, 0], u1 = M_d Xdd_d + B_d Xdot_d - f_h -> AdaptiveImpedanceController -> plant
+
+Scenario: ``hman_path.yaml`` (assistive, adaptive, 20 cycles); ``mode`` and ``controller``
+select the six runs.
+"""
+
+from rehab_drake.diagrams.hman_path.diagram import HmanPathDiagram, MakeHmanPathDiagram
+from rehab_drake.diagrams.hman_path.figures import WriteHmanPathFigures
+from rehab_drake.diagrams.hman_path.metrics import FormatHmanPathSummary, HmanPathMetrics, MeasureHmanPath
+from rehab_drake.diagrams.hman_path.run import RunHmanPath, RunHmanPathToFiles
+from rehab_drake.diagrams.hman_path.scenario import (
+    CONTROLLERS,
+    MODES,
+    SCENARIO_FILE,
+    HmanPathScenario,
+    LoadHmanPathScenario,
+)
+from rehab_drake.diagrams.registry import Experiment
+
+__all__ = [
+    "CONTROLLERS",
+    "MODES",
+    "SCENARIO_FILE",
+    "FormatHmanPathSummary",
+    "HmanPathDiagram",
+    "HmanPathMetrics",
+    "HmanPathScenario",
+    "LoadHmanPathScenario",
+    "MakeHmanPathDiagram",
+    "MeasureHmanPath",
+    "RunHmanPath",
+    "RunHmanPathToFiles",
+    "WriteHmanPathFigures",
+]
+
+EXPERIMENT = Experiment(
+    name="hman-path",
+    summary="paper 003 on the H-MAN: adaptive impedance in the path frame, trajectory learning",
+    scenario_file=SCENARIO_FILE,
+    load_scenario=lambda filename=None, data=None: LoadHmanPathScenario(
+        filename=filename or SCENARIO_FILE, data=data
+    ),
+    main=RunHmanPathToFiles,
+)

@@ -1,0 +1,202 @@
+"""The diagram of paper 003's control scheme (Fig. 3) on the H-MAN with the user's arm.
+
+    plant state -> [X, Xdot] (MatrixGain) -> PathFrame on eq. 25's circle X_od
+        -> e = R (X - X_od), e_dot, R, e_n
+    PathTrajectoryLearner (eq. 24; adaptive only): from f_h and R, the tangential offset
+        delta_t and the learned desired state [X_d, Xdot_d], X_d = X_od + delta_t m
+    e' = e - [delta_t, 0], e_dot' = e_dot - [delta_t_dot, 0] (MatrixGain): the errors against
+        X_d in the same frame
+    u1 = M_d Xdd_d + B_d Xdot_d - f_h (eq. 14; AffineSystem)
+    AdaptiveImpedanceController (eqs. 13-20) -> u (world) -> the plant's actuation (x, y)
+    [X_d, Xdot_d] -> eq. 12's disturbance; f_h of eq. 11 measured from the human's system.
+
+The fixed-impedance comparison (section 4.5) is the same loop with the learner replaced by
+the circle itself ([X_od, Xdot_od] from a TrajectorySource) and the adaptation off.
+"""
+
+import copy
+import dataclasses as dc
+
+import numpy as np
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import (
+    AffineSystem,
+    MatrixGain,
+    Multiplexer,
+    Saturation,
+    TrajectorySource,
+    VectorLogSink,
+    ZeroOrderHold,
+)
+
+from rehab_drake.diagrams.hman_path.scenario import HmanPathScenario
+from rehab_drake.diagrams.stations import AddHmanStation
+from rehab_drake.models.hman.kinematics import JOINT_NAMES
+from rehab_drake.systems import AdaptiveImpedanceController, CirclePath, PathFrame, PathTrajectoryLearner
+
+
+@dc.dataclass
+class HmanPathDiagram:
+    """What MakeHmanPathDiagram built: the diagram, its parts and its loggers (by name)."""
+
+    diagram: object
+    station: object
+    frame: PathFrame
+    controller: AdaptiveImpedanceController
+    learner: object  # PathTrajectoryLearner, or None for the fixed impedance
+    path: object
+    loggers: dict
+
+
+def StateSelector(plant, robot) -> np.ndarray:
+    """The 4 x n matrix taking the plant's state to [X, Xdot] of eq. 10: H-MAN's plane
+    coordinates are its prismatic joints' positions x, y (``models.hman.kinematics``)."""
+    nq = plant.num_positions()
+    S = np.zeros((4, plant.num_multibody_states()))
+    for i, name in enumerate(JOINT_NAMES):
+        joint = plant.GetJointByName(name, robot)
+        S[i, joint.position_start()] = 1.0
+        S[2 + i, nq + joint.velocity_start()] = 1.0
+    return S
+
+
+def ForceSelector(plant, robot) -> np.ndarray:
+    """The n_v x 2 matrix taking the world force [u_x, u_y] to the plant's generalized
+    forces: the joints x, y are along world x, y (identity Jacobian)."""
+    B = np.zeros((plant.num_velocities(), 2))
+    for k, name in enumerate(JOINT_NAMES):
+        B[plant.GetJointByName(name, robot).velocity_start(), k] = 1.0
+    return B
+
+
+def FeedForward(scenario: HmanPathScenario, omega: float) -> AffineSystem:
+    """u1 = M_d Xdd_d + B_d Xdot_d - f_h (eq. 14) from [X_d, Xdot_d, f_h] (6).
+
+    On eq. 25's circle (centre c = (A, 0)) a desired point X_d = X_od + delta_t m with a
+    constant offset moves on a concentric circle at omega, so Xdd_d = -omega^2 (X_d - c)
+    exactly; the terms of a changing offset (2 omega delta_t_dot n + delta_t_ddot m) are left
+    out: they are the learning's transient, small and handled by the feedback, whereas
+    differencing the learner's sampled Xdot_d would turn its step at each cycle's wrap into
+    an acceleration spike."""
+    m, b = scenario.model_mass, scenario.model_damping
+    D = np.hstack([-m * omega**2 * np.eye(2), b * np.eye(2), -np.eye(2)])
+    y0 = m * omega**2 * np.array([scenario.amplitude, 0.0])
+    return AffineSystem(
+        A=np.zeros((0, 0)), B=np.zeros((0, 6)), f0=np.zeros(0), C=np.zeros((2, 0)), D=D, y0=y0
+    )
+
+
+def MakeHmanPathDiagram(scenario: HmanPathScenario, meshcat=None) -> HmanPathDiagram:
+    """Builds the diagram of paper 003's Fig. 3 for ``scenario`` (copied, never changed).
+
+    The plant's own PD (``drake:controller_gains``) is left disarmed (its desired-state
+    input unconnected); the controller's force, clamped to the actuators' 50 N effort limit,
+    enters as the generalized force on the joints x, y."""
+    scenario = copy.deepcopy(scenario)
+    omega = scenario.robot_omega
+    b = DiagramBuilder()
+    station = AddHmanStation(
+        b, scenario.plant_config, human=scenario.human_params, disturbance=scenario.disturbance
+    )
+    plant, robot = station.plant, station.robot
+    path = CirclePath(scenario.amplitude, omega, scenario.cycles + 1)
+    state = b.AddNamedSystem("handle_state", MatrixGain(StateSelector(plant, robot)))
+    b.Connect(station.ports["state"], state.get_input_port())
+    frame = b.AddNamedSystem("path_frame", PathFrame(path))
+    pos = b.AddNamedSystem("handle_position", MatrixGain(np.eye(2, 4)))
+    vel = b.AddNamedSystem("handle_velocity", MatrixGain(np.eye(2, 4, 2)))
+    b.Connect(state.get_output_port(), pos.get_input_port())
+    b.Connect(state.get_output_port(), vel.get_input_port())
+    b.Connect(pos.get_output_port(), frame.GetInputPort("position"))
+    b.Connect(vel.get_output_port(), frame.GetInputPort("velocity"))
+    controller = b.AddNamedSystem("controller", AdaptiveImpedanceController(scenario.impedance_params))
+    human_force = station.ports["human_force"]
+    rotation = frame.GetOutputPort("rotation")
+    learner = None
+    if scenario.controller == "adaptive":
+        learner = b.AddNamedSystem("learner", PathTrajectoryLearner(scenario.learner_params, path))
+        b.Connect(human_force, learner.GetInputPort("force"))
+        b.Connect(rotation, learner.GetInputPort("rotation"))
+        desired = learner.GetOutputPort("desired_state")
+        # the errors against X_d = X_od + delta_t m in PathFrame's frame: e - [delta_t, 0]
+        shift = np.array([[1.0, 0.0, -1.0], [0.0, 1.0, 0.0]])
+        errors = []
+        for name, e_port, d_port in (
+            ("task_error", "task_error", "tangential_offset"),
+            ("task_error_rate", "task_error_rate", "tangential_offset_rate"),
+        ):
+            mux = b.AddNamedSystem(f"{name}_and_offset", Multiplexer([2, 1]))
+            gain = b.AddNamedSystem(f"learned_{name}", MatrixGain(shift))
+            b.Connect(frame.GetOutputPort(e_port), mux.get_input_port(0))
+            b.Connect(learner.GetOutputPort(d_port), mux.get_input_port(1))
+            b.Connect(mux.get_output_port(), gain.get_input_port())
+            errors.append(gain.get_output_port())
+        e, e_dot = errors
+        cycle = learner.GetOutputPort("cycle")
+    else:
+        source = b.AddNamedSystem("desired_state", TrajectorySource(path, output_derivative_order=1))
+        desired = source.get_output_port()
+        e, e_dot = frame.GetOutputPort("task_error"), frame.GetOutputPort("task_error_rate")
+        cycle = None
+    b.Connect(desired, station.ports["disturbance_desired_state"])
+    ff_in = b.AddNamedSystem("feedforward_inputs", Multiplexer([4, 2]))
+    ff = b.AddNamedSystem("feedforward", FeedForward(scenario, omega))
+    b.Connect(desired, ff_in.get_input_port(0))
+    b.Connect(human_force, ff_in.get_input_port(1))
+    b.Connect(ff_in.get_output_port(), ff.get_input_port())
+    b.Connect(e, controller.GetInputPort("task_error"))
+    b.Connect(e_dot, controller.GetInputPort("task_error_rate"))
+    b.Connect(rotation, controller.GetInputPort("rotation"))
+    b.Connect(ff.get_output_port(), controller.GetInputPort("feedforward"))
+    # the force as the generalized force on the joints x, y (the identity Jacobian), clamped
+    # to the actuators' effort limit: with the desired-state input unconnected, Drake 1.51's
+    # plant ignores the actuation input of PD-controlled actuators (measured: 10 N on the
+    # x actuator, no motion), so the actuation port cannot carry it
+    limit = np.array(
+        [plant.get_joint_actuator(a).effort_limit() for a in plant.GetJointActuatorIndices(robot)]
+    )
+    saturation = b.AddNamedSystem("effort_limit", Saturation(-limit, limit))
+    to_joints = b.AddNamedSystem("joint_force", MatrixGain(ForceSelector(plant, robot)))
+    b.Connect(controller.GetOutputPort("force"), saturation.get_input_port())
+    b.Connect(saturation.get_output_port(), to_joints.get_input_port())
+    b.Connect(to_joints.get_output_port(), plant.get_applied_generalized_force_input_port())
+    ports = {
+        "X": pos.get_output_port(),
+        "Xdot": vel.get_output_port(),
+        "X_d": desired,
+        "X_od": frame.GetOutputPort("desired_position"),
+        "rotation": rotation,
+        "e": e,
+        "e_path": frame.GetOutputPort("task_error"),
+        "contouring_error": frame.GetOutputPort("contouring_error"),
+        "f_h": human_force,
+        "f_d": station.ports["disturbance_force"],
+        "u": controller.GetOutputPort("force"),
+        "u1": ff.get_output_port(),
+        "K": controller.GetOutputPort("stiffness"),
+        "D": controller.GetOutputPort("damping"),
+    }
+    if learner is not None:
+        ports.update(
+            cycle=cycle,
+            offset=learner.GetOutputPort("tangential_offset"),
+            force_error=learner.GetOutputPort("force_error"),
+            cycle_rms=learner.GetOutputPort("cycle_force_error_rms"),
+            learning=learner.GetOutputPort("learning"),
+        )
+    # each signal is sampled by a ZeroOrderHold with the discrete updates at t_k (the state
+    # at t_k with the time t_k, as the controller and the learner read it), then logged: a
+    # VectorLogSink alone publishes after the updates at t_k, pairing the plant's next
+    # state with t_k (measured: +0.12 N on f_ht at 0.63 m/s, K_h 0.63 mm)
+    loggers = {}
+    for name, port in ports.items():
+        hold = b.AddNamedSystem(f"sample_{name}", ZeroOrderHold(scenario.log_period, port.size()))
+        loggers[name] = b.AddNamedSystem(f"log_{name}", VectorLogSink(port.size(), scenario.log_period))
+        b.Connect(port, hold.get_input_port())
+        b.Connect(hold.get_output_port(), loggers[name].get_input_port())
+    if meshcat is not None:
+        from rehab_drake.common.visualization import ApplyVisualization
+
+        ApplyVisualization(b, meshcat, scenario.visualization, plant, station.scene_graph, station.drawings)
+        station.FrameCamera(meshcat)
+    return HmanPathDiagram(b.Build(), station, frame, controller, learner, path, loggers)

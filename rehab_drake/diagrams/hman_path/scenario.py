@@ -1,0 +1,209 @@
+"""The scenario of paper 003's first experiment (sections 4.1-4.5): H-MAN path control with
+adaptive impedance in the path frame and iterative trajectory learning, in the three modes
+(zero, assistive, resistive), against fixed impedance. Its YAML, ``hman_path.yaml`` beside
+this module, holds the defaults."""
+
+import dataclasses as dc
+import math
+import typing
+from pathlib import Path
+
+from pydrake.multibody.plant import MultibodyPlantConfig
+from pydrake.systems.analysis import SimulatorConfig
+from pydrake.visualization import VisualizationConfig
+
+from rehab_drake.common.config import LoadConfig
+from rehab_drake.common.validation import (
+    check_choice,
+    check_in_range,
+    check_int,
+    check_plant_config,
+    check_time_step,
+    check_visualization_config,
+)
+from rehab_drake.diagrams.stations import DefaultPlantConfig
+from rehab_drake.limbs.arm_path import HumanPathForceParams, PathDisturbanceParams
+from rehab_drake.systems import AdaptiveImpedanceParams, PathLearnerParams
+from rehab_drake.systems.path_learner import PAPER_003_DESIRED_FORCES
+
+HERE = Path(__file__).resolve().parent
+SCENARIO_FILE = HERE / "hman_path.yaml"
+MODES = tuple(PAPER_003_DESIRED_FORCES)  # ("zero", "assistive", "resistive")
+CONTROLLERS = ("adaptive", "fixed")
+#: The fixed-impedance comparison's gains (section 4.5): K_p = 300 N/m, K_d = 100 N s/m, and
+#: adaptation rates that leave K = D = 0 (AdaptiveImpedanceParams needs theta > 0; at 1e-12
+#: the gains move by < 1e-15 N/m over a run).
+FIXED_THETA = 1e-12
+
+
+_HUMAN = HumanPathForceParams()
+
+
+@dc.dataclass(frozen=True)
+class HumanArmParams:
+    """The user's arm of eq. 11 (``HumanPathForceParams``' fields and defaults, the user's
+    own circle being the scenario's ``amplitude`` and ``omega``): K_h = diag(stiffness_x,
+    stiffness_y) N/m, the phase (rad) and offset (m) of the user's circle, and the sign.
+    (``HumanPathForceParams`` itself cannot sit in a YAML scenario: its ``offset`` is
+    annotated as a bare ``tuple``, which Drake's YAML schema does not take.)"""
+
+    stiffness_x: float = _HUMAN.stiffness_x
+    stiffness_y: float = _HUMAN.stiffness_y
+    phase: float = _HUMAN.phase
+    offset: typing.Tuple[float, ...] = tuple(_HUMAN.offset)
+    sign_as_printed: bool = _HUMAN.sign_as_printed
+
+    def __post_init__(self):
+        object.__setattr__(self, "offset", tuple(float(v) for v in self.offset))
+        self.Params(_HUMAN.amplitude, _HUMAN.omega)  # validates
+
+    def Params(self, amplitude: float, omega: float) -> HumanPathForceParams:
+        return HumanPathForceParams(
+            stiffness_x=self.stiffness_x,
+            stiffness_y=self.stiffness_y,
+            amplitude=amplitude,
+            omega=omega,
+            phase=self.phase,
+            offset=self.offset,
+            sign_as_printed=self.sign_as_printed,
+        )
+
+
+@dc.dataclass(frozen=True)
+class HmanPathScenario:
+    """One run of paper 003's path control on the H-MAN with the user's arm.
+
+    Attributes:
+        mode: "zero" | "assistive" | "resistive": the desired tangential force f_hdt of
+            sections 4.2-4.4 (``PAPER_003_DESIRED_FORCES``: 0, -2, +3 N, physical sign, the
+            human's force on the robot along the tangent).
+        controller: "adaptive" (eqs. 13-24: adaptive impedance in the path frame and the
+            trajectory learner) or "fixed" (section 4.5: K_p = 300 N/m, K_d = 100 N s/m, no
+            learning, no adaptation; the robot's omega times ``fixed_speed_factor`` in the
+            assistive mode, divided by it in the resistive one).
+        cycles: cycles of the robot's circle (20, as Figs. 6-9).
+        amplitude, omega: eq. 25's circle, A m and omega rad/s (0.1, 2 pi).
+        fixed_speed_factor: section 4.5's 1.07.
+        impedance: the controller's gains and adaptation (section 4.1: K_p 300, K_d 100,
+            theta_k = theta_d = 1000; for "fixed" theta is replaced by ``FIXED_THETA``).
+        learner: the trajectory learner (phi = 0.004); its ``period`` and ``desired_force``
+            are set from omega and the mode and must be left at their defaults.
+        human, disturbance: the user's arm (eq. 11; its own circle is eq. 25's at
+            ``omega``, the speed estimated with the robot inactive, section 4.5) and the
+            disturbance (eq. 12), the limbs module's defaults (K_h = 200 N/m; K_d1 = 30 N/m,
+            K_d2 = 3 N s/m).
+        model_mass, model_damping: M_d and B_d of eq. 10 in the feed-forward u1 of eq. 14,
+            kg and N s/m: the H-MAN model's own (docs/hman.md: 2.0 kg, 5.0 N s/m).
+        time_step: the control period, s: 1 ms, the 1 kHz rate of H-MAN-class haptic robots
+            (the paper gives none); the controller's and the learner's time_step must equal it.
+        log_period: s between logged samples (10 ms).
+        plant_config: the plant, ``DefaultPlantConfig("hman")`` (1 ms, under the 1 kHz control).
+        simulator_config, visualization, random_seed: Drake's configs and the seed.
+    """
+
+    mode: str = "assistive"
+    controller: str = "adaptive"
+    cycles: int = 20
+    amplitude: float = 0.1
+    omega: float = 2 * math.pi
+    fixed_speed_factor: float = 1.07
+    impedance: AdaptiveImpedanceParams = AdaptiveImpedanceParams()
+    learner: PathLearnerParams = PathLearnerParams(phi=0.004)
+    human: HumanArmParams = HumanArmParams()
+    disturbance: PathDisturbanceParams = PathDisturbanceParams()
+    model_mass: float = 2.0
+    model_damping: float = 5.0
+    time_step: float = 1e-3
+    log_period: float = 0.01
+    plant_config: MultibodyPlantConfig = dc.field(default_factory=lambda: DefaultPlantConfig("hman"))
+    simulator_config: SimulatorConfig = dc.field(default_factory=SimulatorConfig)
+    visualization: VisualizationConfig = dc.field(
+        default_factory=lambda: VisualizationConfig(
+            publish_period=1 / 30, publish_proximity=False, publish_contacts=False, publish_inertia=False
+        )
+    )
+    random_seed: int = 0
+
+    def __post_init__(self):
+        check_choice("mode", self.mode, MODES)
+        check_choice("controller", self.controller, CONTROLLERS)
+        check_int("cycles", self.cycles, 1, 1000)
+        check_in_range(
+            "amplitude", self.amplitude, 0.0, 0.1, "m (the workspace holds A <= 0.1)", lo_open=True
+        )
+        check_in_range("omega", self.omega, 0.0, 4 * math.pi, "rad/s", lo_open=True)
+        check_in_range("fixed_speed_factor", self.fixed_speed_factor, 0.5, 2.0)
+        check_in_range("model_mass", self.model_mass, 0.0, 100.0, "kg")
+        check_in_range("model_damping", self.model_damping, 0.0, 1000.0, "N s/m")
+        check_time_step("time_step", self.time_step, max_step=0.01)
+        for name in ("impedance", "learner"):
+            ts = getattr(self, name).time_step
+            if abs(ts - self.time_step) > 1e-12:
+                raise ValueError(f"{name}.time_step ({ts}) must equal time_step ({self.time_step})")
+        default = PathLearnerParams()
+        for name in ("period", "desired_force"):
+            if getattr(self.learner, name) != getattr(default, name):
+                raise ValueError(
+                    f"learner.{name} is set from omega and mode; leave it at its default "
+                    f"({getattr(default, name)}), got {getattr(self.learner, name)}"
+                )
+        try:
+            _ = self.learner_params  # the period must be a whole number of time steps
+        except ValueError as err:
+            raise ValueError(f"omega ({self.omega}) gives a learner period that does not fit: {err}") from err
+        check_in_range("log_period", self.log_period, self.time_step, 0.1, "s")
+        step = check_plant_config("plant_config", self.plant_config, max_step=0.01).time_step
+        ratio = self.time_step / step
+        if abs(ratio - round(ratio)) > 1e-9:
+            raise ValueError(f"plant_config.time_step ({step}) must divide time_step ({self.time_step})")
+        check_visualization_config("visualization", self.visualization)
+        check_int("random_seed", self.random_seed, 0, 2**32 - 1)
+
+    @property
+    def desired_force(self) -> float:
+        """f_hdt of the mode, N."""
+        return PAPER_003_DESIRED_FORCES[self.mode]
+
+    @property
+    def robot_omega(self) -> float:
+        """The robot's omega on eq. 25's circle: omega, or for "fixed" section 4.5's scaling."""
+        if self.controller == "adaptive" or self.mode == "zero":
+            return self.omega
+        f = self.fixed_speed_factor
+        return self.omega * (f if self.mode == "assistive" else 1.0 / f)
+
+    @property
+    def period(self) -> float:
+        """One cycle of the robot's circle, s."""
+        return 2 * math.pi / self.robot_omega
+
+    @property
+    def duration(self) -> float:
+        """The run's length, ``cycles`` of the robot's circle, s."""
+        return self.cycles * self.period
+
+    @property
+    def learner_params(self) -> PathLearnerParams:
+        """The learner's parameters with the period (2 pi / omega) and the mode's f_hdt."""
+        return dc.replace(self.learner, period=2 * math.pi / self.omega, desired_force=self.desired_force)
+
+    @property
+    def impedance_params(self) -> AdaptiveImpedanceParams:
+        """The controller's parameters (for "fixed", the adaptation off)."""
+        if self.controller == "fixed":
+            return dc.replace(self.impedance, theta_k=FIXED_THETA, theta_d=FIXED_THETA)
+        return self.impedance
+
+    @property
+    def human_params(self) -> HumanPathForceParams:
+        """The user's force of eq. 11, toward eq. 25's circle at the user's own omega."""
+        return self.human.Params(self.amplitude, self.omega)
+
+    @property
+    def record_fps(self) -> float:
+        return 1.0 / self.visualization.publish_period
+
+
+def LoadHmanPathScenario(filename=SCENARIO_FILE, data=None) -> HmanPathScenario:
+    """The scenario: the packaged YAML (or ``filename``), then ``data`` overriding it."""
+    return LoadConfig(HmanPathScenario, filename=filename, data=data)
