@@ -77,7 +77,6 @@ def estop():
 def test_emergency_stop_goes_softly_to_rest_and_back_and_the_exercise_resumes(estop, tmp_path):
     scenario, r = estop
     t, home = r["time"], Ankle3PrsKinematics().home_pose
-    pressed = (t >= 4.0) & (t < 7.0)
     assert r.meta["finished"]
     # the exercise's phase is held while the button is pressed ...
     held = (t > 4.05) & (t < 7.0)
@@ -100,7 +99,6 @@ def test_emergency_stop_goes_softly_to_rest_and_back_and_the_exercise_resumes(es
     modes = set(np.unique(r["estop_mode"]))
     assert {0, 1, 2, 3} <= modes and 4 not in modes
     assert r["estop_mode"][-1] == 0
-    del pressed
     files = WriteAnkleIlcFigures(r, scenario, MeasureAnkleIlc(r, scenario), tmp_path)
     assert "ankle_ilc_estop.png" in {f.name for f in files}
 

@@ -23,7 +23,7 @@ def _bump_dmp():
     return fit_dmp((AMPLITUDE * np.sin(np.pi * t / DURATION) ** 2)[:, None], TS, n_basis=40)
 
 
-def _run(params, repetitions=8, alpha_px=0.0, stiffness=STIFFNESS, force_gain=None, nu=None):
+def _run(params, repetitions=8, alpha_px=0.0, nu=None):
     """A DMP's bump against an ideal robot and a spring, F = k q_c (one step behind): the
     error e = F_d - F = -k q_c of eq. 14 with F_d = 0 and G = 1 in eq. 20."""
     b = DiagramBuilder()
@@ -31,7 +31,7 @@ def _run(params, repetitions=8, alpha_px=0.0, stiffness=STIFFNESS, force_gain=No
         PhaseStoppingDmp(_bump_dmp(), PhaseStoppingDmpParams(alpha_px=alpha_px, repetitions=repetitions))
     )
     ilc = b.AddSystem(IlcOffsetMemory(params))
-    spring = b.AddSystem(MatrixGain(np.array([[-stiffness]]) if force_gain is None else force_gain))
+    spring = b.AddSystem(MatrixGain(np.array([[-STIFFNESS]])))
     b.Connect(dmp.GetOutputPort("phase"), ilc.GetInputPort("phase"))
     b.Connect(dmp.GetOutputPort("position"), ilc.GetInputPort("reference_position"))
     b.Connect(ilc.GetOutputPort("commanded_position"), spring.get_input_port())

@@ -26,9 +26,9 @@ class Experiment:
         name: its command-line name, lowercase words joined by hyphens (``knee-self-paced``).
         summary: one line for ``rehab-drake simulate --help``.
         scenario_file: its packaged YAML (the defaults, equal to the scenario dataclass's).
-        load_scenario: ``load_scenario(filename=None, data=None)``: the packaged YAML, then
-            ``filename`` over it, then the YAML text ``data``; raises ConfigError (a
-            ValueError) naming the field on bad input.
+        loader: the experiment's ``Load<Experiment>Scenario(filename, data)``: the file
+            ``filename``, then the YAML text ``data`` over it; raises ConfigError (a
+            ValueError) naming the field on bad input. Called through ``load_scenario``.
         main: ``main(scenario, out, record, progress) -> str``: runs the experiment, writes
             its files under ``out`` (a Path), with a meshcat recording when ``record``, and
             returns the summary to print.
@@ -37,12 +37,17 @@ class Experiment:
     name: str
     summary: str
     scenario_file: Path
-    load_scenario: typing.Callable
+    loader: typing.Callable
     main: typing.Callable
 
     def __post_init__(self):
         if not (self.name and all(part.isalnum() and part.islower() for part in self.name.split("-"))):
             raise ValueError(f"name must be lowercase words joined by hyphens, got {self.name!r}")
+
+    def load_scenario(self, filename=None, data=None):
+        """The scenario: ``filename`` (default the packaged ``scenario_file``), then the YAML
+        text ``data`` over it."""
+        return self.loader(filename=filename or self.scenario_file, data=data)
 
 
 def Experiments() -> dict:

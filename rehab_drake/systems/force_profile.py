@@ -82,7 +82,7 @@ def DesiredForceProfile_(T):
             )
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other.model, converter=converter)
+            self._construct(other.model, converter=converter)
 
         @property
         def model(self) -> ForceProfileModel:

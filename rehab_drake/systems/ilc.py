@@ -7,19 +7,16 @@ import typing
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from rehab_drake.common.validation import check_int, check_non_negative, check_positive, check_time_step
+from rehab_drake.common.validation import (
+    check_int,
+    check_non_negative,
+    check_positive,
+    check_time_step,
+    check_vector,
+)
 from rehab_drake.learning.rdmp import rbf_centers, rbf_sigmas
 
 __all__ = ["IlcOffsetMemory", "IlcOffsetParams"]
-
-
-def _positive_tuple(name: str, value, unit: str = "") -> tuple:
-    values = np.atleast_1d(np.asarray(value, dtype=float))
-    if values.ndim != 1 or values.size == 0:
-        raise ValueError(f"{name} must be a non-empty list of numbers, got {value!r}")
-    for k, v in enumerate(values):
-        check_positive(f"{name}[{k}]", float(v), unit)
-    return tuple(float(v) for v in values)
 
 
 @dc.dataclass(frozen=True)
@@ -66,8 +63,9 @@ class IlcOffsetParams:
     time_step: float = 0.01
 
     def __post_init__(self):
-        for name, unit in (("gain", ""), ("threshold", ""), ("max_correction", "")):
-            object.__setattr__(self, name, _positive_tuple(name, getattr(self, name), unit))
+        for name in ("gain", "threshold", "max_correction"):  # a scalar is one entry
+            values = np.atleast_1d(np.asarray(getattr(self, name), dtype=float))
+            object.__setattr__(self, name, check_vector(name, values, lo=0.0, lo_open=True))
         n = len(self.gain)
         if len(self.threshold) != n or len(self.max_correction) != n:
             raise ValueError(

@@ -15,7 +15,6 @@ from rehab_drake.diagrams.ankle_ilc.diagram import (
     ExercisePoses,
     FitAnkleExerciseDmp,
     MakeAnkleIlcDiagram,
-    ZeroForceProfile,
 )
 from rehab_drake.diagrams.ankle_ilc.figures import WriteAnkleIlcFigures
 from rehab_drake.diagrams.ankle_ilc.metrics import AnkleIlcMetrics, FormatAnkleIlcSummary, MeasureAnkleIlc
@@ -45,15 +44,12 @@ __all__ = [
     "RunAnkleIlc",
     "RunAnkleIlcToFiles",
     "WriteAnkleIlcFigures",
-    "ZeroForceProfile",
 ]
 
 EXPERIMENT = Experiment(
     name="ankle-ilc",
     summary="paper 001 on the 3-PRS: phase-stopping DMP, ILC offset memory, soft emergency stop",
     scenario_file=SCENARIO_FILE,
-    load_scenario=lambda filename=None, data=None: LoadAnkleIlcScenario(
-        filename=filename or SCENARIO_FILE, data=data
-    ),
+    loader=LoadAnkleIlcScenario,
     main=RunAnkleIlcToFiles,
 )

@@ -25,8 +25,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from rehab_drake.diagrams.ankle_ilc.scenario import AnkleIlcScenario
 from rehab_drake.diagrams.stations import AddAnkle3PrsStation
-from rehab_drake.learning import ForceProfileModel, fit_dmp
-from rehab_drake.learning.rdmp import rbf_centers, rbf_sigmas
+from rehab_drake.learning import fit_dmp
 from rehab_drake.models.ankle_3prs.exercises import RepetitionPoses
 from rehab_drake.models.ankle_3prs.kinematics import Ankle3PrsKinematics
 from rehab_drake.systems import (
@@ -76,13 +75,6 @@ def FitAnkleExerciseDmp(scenario: AnkleIlcScenario):
     )
 
 
-def ZeroForceProfile(alpha_x: float = 2.0, n_basis: int = 10) -> ForceProfileModel:
-    """F_d = M_d = 0 over the phase: the desired profile of paper 001's Figs. 8-10 ("the
-    desired force profile is equal to zero to test the functionality", section 5.2.1)."""
-    c = rbf_centers(n_basis, alpha_x)
-    return ForceProfileModel(c, rbf_sigmas(c, 0.75), np.zeros((n_basis, 6)), alpha_x, np.zeros(6))
-
-
 def _ButtonSource(presses, end: float):
     """The button as a piecewise-constant trajectory: 1 during each press, 0 otherwise."""
     times, values = [0.0], [0.0]
@@ -107,7 +99,7 @@ def MakeAnkleIlcDiagram(
         profile: the desired wrench profile F_d(chi), M_d(chi) (``fit_force_profile``),
             through ``DesiredForceProfile``; None (the default) is F_d = M_d = 0, the
             desired force of paper 001's Figs. 8-10, as a gain on the wrench (the same
-            error as ``DesiredForceProfile(ZeroForceProfile())`` without its Python system).
+            error as ``DesiredForceProfile`` of a zero profile, without its Python system).
         meshcat: a Meshcat to draw the robot, the foot and the seated patient in.
     """
     scenario = copy.deepcopy(scenario)

@@ -21,7 +21,7 @@ class AnkleIlcMetrics:
     epsilon; ``first_under`` the first repetition wholly under every threshold (None if
     none); ``tracking`` Table 2's statistics of the joints against their command;
     ``max_command_jerk`` (m/s^3) of the joint command over the run (third differences);
-    ``max_loop_gap`` none here (the plant's constraint is reported by the benchmark)."""
+    ``thresholds`` the memory's. The loop-closure gap is the benchmark's to report."""
 
     duration: np.ndarray
     peak_force: np.ndarray

@@ -39,8 +39,6 @@ EXPERIMENT = Experiment(
     name="ankle-self-paced",
     summary="across papers: paper 000's self-paced gate on paper 001's 3-PRS with an injured foot",
     scenario_file=SCENARIO_FILE,
-    load_scenario=lambda filename=None, data=None: LoadAnkleSelfPacedScenario(
-        filename=filename or SCENARIO_FILE, data=data
-    ),
+    loader=LoadAnkleSelfPacedScenario,
     main=RunAnkleSelfPacedToFiles,
 )

@@ -44,8 +44,6 @@ EXPERIMENT = Experiment(
     name="hman-path",
     summary="paper 003 on the H-MAN: adaptive impedance in the path frame, trajectory learning",
     scenario_file=SCENARIO_FILE,
-    load_scenario=lambda filename=None, data=None: LoadHmanPathScenario(
-        filename=filename or SCENARIO_FILE, data=data
-    ),
+    loader=LoadHmanPathScenario,
     main=RunHmanPathToFiles,
 )

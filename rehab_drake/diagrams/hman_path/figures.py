@@ -2,15 +2,12 @@
 
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from rehab_drake.common.results import Results  # noqa: E402
-from rehab_drake.diagrams.hman_path.metrics import CycleRows, HmanPathMetrics  # noqa: E402
-from rehab_drake.diagrams.hman_path.scenario import HmanPathScenario  # noqa: E402
+from rehab_drake.common.results import Results
+from rehab_drake.diagrams.hman_path.metrics import CycleRows, HmanPathMetrics
+from rehab_drake.diagrams.hman_path.scenario import HmanPathScenario
 
 
 def WriteHmanPathFigures(r: Results, scenario: HmanPathScenario, m: HmanPathMetrics, out) -> list:
@@ -25,7 +22,7 @@ def WriteHmanPathFigures(r: Results, scenario: HmanPathScenario, m: HmanPathMetr
     t, T = r["time"], scenario.period
     R = r["rotation"]
     v_t = R[:, 0] * r["Xdot"][:, 0] + R[:, 1] * r["Xdot"][:, 1]
-    fig, ax = plt.subplots(2, 4, figsize=(18, 8))
+    fig, ax = plt.subplots(2, 4, figsize=(18, 8), layout="constrained")
     ax = ax.ravel()
     for j, (k, c) in enumerate(zip(rows, colors, strict=True)):
         tc = t[k] - j * T

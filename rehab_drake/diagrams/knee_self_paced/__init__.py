@@ -48,8 +48,6 @@ EXPERIMENT = Experiment(
     name="knee-self-paced",
     summary="paper 000 on the 3UPS+RPU robot: healthy demonstrations, GMR, the impaired knee (the default)",
     scenario_file=SCENARIO_FILE,
-    load_scenario=lambda filename=None, data=None: LoadKneeSelfPacedScenario(
-        filename=filename or SCENARIO_FILE, data=data
-    ),
+    loader=LoadKneeSelfPacedScenario,
     main=RunKneeSelfPacedToFiles,
 )

@@ -32,8 +32,6 @@ EXPERIMENT = Experiment(
     name="synthetic-self-paced",
     summary="paper 000's RDMP and gate against a synthetic limb, no robot (seconds)",
     scenario_file=SCENARIO_FILE,
-    load_scenario=lambda filename=None, data=None: LoadSyntheticSelfPacedScenario(
-        filename=filename or SCENARIO_FILE, data=data
-    ),
+    loader=LoadSyntheticSelfPacedScenario,
     main=RunSyntheticSelfPacedToFiles,
 )
