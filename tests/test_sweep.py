@@ -95,3 +95,57 @@ def test_the_command_line_names_a_bad_grid_and_an_unsweepable_experiment(capsys)
     assert "no metrics function" in capsys.readouterr().err
     assert main(["sweep", "knee-self-paced", "--workers", "2", "--scheduler", "tcp://x:1"]) == 2
     assert "not allowed with" in capsys.readouterr().err
+
+
+def test_a_killed_workers_task_is_retried_and_counted_once(tmp_path):
+    """A worker process killed (SIGKILL) while it runs a task: Dask's nanny restarts it,
+    the scheduler reschedules the task, and the table holds every run once, all ok."""
+    import os
+    import signal
+    import threading
+    import time
+
+    from dask.distributed import Client, LocalCluster
+
+    cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0")
+    killed = {}
+    try:
+        with Client(cluster) as client:
+            pids = client.run(os.getpid)
+
+            def kill_one_mid_task():
+                deadline = time.monotonic() + 120.0
+                while time.monotonic() < deadline and not killed:
+                    busy = [w for w, keys in client.processing().items() if keys and w in pids]
+                    if busy:
+                        time.sleep(0.5)  # inside the run, not at its start
+                        keys = client.processing().get(busy[0])
+                        if keys:
+                            killed.update(address=busy[0], pid=pids[busy[0]], keys=keys)
+                            os.kill(pids[busy[0]], signal.SIGKILL)
+                            return
+                    time.sleep(0.05)
+
+            killer = threading.Thread(target=kill_one_mid_task, daemon=True)
+            killer.start()
+            result = RunSweep(
+                "knee-self-paced",
+                patients=4,
+                seed=1,
+                base=SHORT,
+                scheduler=cluster.scheduler_address,
+                out=tmp_path,
+                progress=False,
+                figures=False,
+            )
+            killer.join(timeout=5.0)
+            after = client.run(os.getpid)
+    finally:
+        cluster.close()
+    assert killed, "no worker was busy to kill"
+    assert killed["pid"] not in after.values()  # the worker really died (and was replaced)
+    table = result.table
+    assert result.ran == 4 and result.failed == 0 and len(table) == 4 and table.key.is_unique
+    assert (table.status == "ok").all()
+    # the task that was running on the killed worker is in the table, once
+    assert any(k in {f"run-{key}" for key in table.key} for k in killed["keys"])
