@@ -21,6 +21,7 @@ from rehab_drake.population.sweep import (
     SweepResult,
     SweepTask,
     TaskKey,
+    TaskScenario,
 )
 
 __all__ = [
@@ -37,4 +38,5 @@ __all__ = [
     "SweepResult",
     "SweepTask",
     "TaskKey",
+    "TaskScenario",
 ]

@@ -192,10 +192,17 @@ def _check_field(scenario, field: str) -> None:
         value = getattr(value, part)
 
 
-def _with_seed(experiment, text: str, seed: int):
-    scenario = experiment.load_scenario(data=text or None)
+def TaskScenario(task: SweepTask, experiment=None):
+    """The scenario a task runs: its experiment's, with the task's text over it and the
+    task's seed as ``random_seed`` (if the scenario has one). ``experiment`` defaults to
+    the registered one of ``task.experiment``."""
+    if experiment is None:
+        from rehab_drake.diagrams.registry import GetExperiment
+
+        experiment = GetExperiment(task.experiment)
+    scenario = experiment.load_scenario(data=task.text or None)
     if hasattr(scenario, "random_seed"):
-        scenario = dc.replace(scenario, random_seed=int(seed))
+        scenario = dc.replace(scenario, random_seed=int(task.seed))
     return scenario
 
 
@@ -223,7 +230,7 @@ def RunTask(task: SweepTask) -> dict:
     start = time.perf_counter()
     try:
         experiment = GetExperiment(task.experiment)
-        metrics = MetricsOf(experiment)(_with_seed(experiment, task.text, task.seed))
+        metrics = MetricsOf(experiment)(TaskScenario(task, experiment))
         row.update({name: _plain(v) for name, v in metrics.items()})
     except Exception as e:  # recorded, never lost: the sweep goes on
         where = traceback.extract_tb(e.__traceback__)[-1]
