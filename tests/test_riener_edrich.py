@@ -18,6 +18,8 @@ from rehab_drake.limbs.leg import (
     RienerEdrichMoments,
     RienerEdrichStiffness,
 )
+from rehab_drake.limbs.leg.params import PassiveTorques
+from rehab_drake.limbs.leg.riener_edrich import RienerEdrichResidualTorques, RienerEdrichToneTorques
 
 e = math.exp
 
@@ -142,3 +144,80 @@ def test_de_leva_scaling_reproduces_the_reference_subjects():
         LegAnthropometry(2.5, 70.0)
     with pytest.raises(ValueError, match="sex"):
         LegAnthropometry(1.7, 70.0, "x")
+
+
+def test_the_tone_is_the_published_nonlinear_law_with_its_coupling():
+    params = LegParams(tone_model="riener_edrich")
+    q0 = params.start_posture()
+    k0, rest0 = RienerEdrichLinearTone(q0)
+    rng = np.random.default_rng(3)
+    for _ in range(20):  # the reference's own tangent: the published moments, unchanged
+        q = q0 + np.deg2rad(rng.uniform(-25, 25, 3))
+        np.testing.assert_allclose(
+            RienerEdrichToneTorques(q, k0, rest0, q0), RienerEdrichLegTorques(q), atol=1e-12
+        )
+    # a trial: multipliers m and rest offsets o, tau = m tau_RE(q - o)
+    tone = dc.replace(params, tone_scale=1.7, tone_rest_offset_deg=(2.0, -3.0, 1.0)).trial_tone(4)
+    m, o = np.array(tone.stiffness) / k0, np.array(tone.rest) - rest0
+    q = q0 + np.deg2rad([10.0, -20.0, 5.0])
+    expected = m * RienerEdrichLegTorques(q - o)
+    np.testing.assert_allclose(PassiveTorques(tone, q, np.zeros(3)), expected, atol=1e-12)
+    # the remainder beyond the springs vanishes, with its direct slope, at q - o = q0
+    residual = RienerEdrichResidualTorques(q0 + o, tone.stiffness, tone.rest, q0)
+    np.testing.assert_allclose(residual, 0.0, atol=1e-12)
+    for j in range(3):
+        dq = 1e-6 * np.eye(3)[j]
+        slope = (RienerEdrichResidualTorques(q0 + o + dq, tone.stiffness, tone.rest, q0) - residual) / 1e-6
+        assert abs(slope[j]) < 1e-4
+    # the coupling: flexing the hip 20 deg changes the knee's moment (the hamstrings), which
+    # a spring per joint cannot do
+    hip = q + np.deg2rad([-20.0, 0.0, 0.0])  # a down: more hip flexion
+    assert abs(PassiveTorques(tone, hip, np.zeros(3))[1] - PassiveTorques(tone, q, np.zeros(3))[1]) > 0.2
+    linear = dc.replace(tone, riener_edrich=())
+    assert PassiveTorques(linear, hip, np.zeros(3))[1] == PassiveTorques(linear, q, np.zeros(3))[1]
+
+
+def test_the_knee_station_applies_the_nonlinear_tone():
+    """Springs (the plant's) plus LegPassiveTorques' output equal the law at a posture far
+    from the start, for a healthy leg (the system is added for the tone alone) and an
+    impaired one, and a short knee run with it completes."""
+    from pydrake.systems.framework import DiagramBuilder
+
+    from rehab_drake.diagrams.stations import AddLowerLimbPr4Station
+
+    for impaired in (False, True):
+        params = LegParams(tone_model="riener_edrich", impaired=impaired, tone_scale=1.3)
+        b = DiagramBuilder()
+        station = AddLowerLimbPr4Station(b, leg_params=params)
+        system = station.limb_systems["passive_torques"]
+        diagram = b.Build()
+        root = diagram.CreateDefaultContext()
+        tone = params.trial_tone(2)
+        station.SetLegTone(root, tone)
+        plant = station.plant
+        ctx = plant.GetMyMutableContextFromRoot(root)
+        leg = station.limb
+        q = params.start_posture() + np.deg2rad([15.0, -25.0, 10.0])
+        for joint, value in zip(leg.joints, q, strict=True):
+            joint.set_angle(ctx, value)
+            joint.set_angular_rate(ctx, 0.0)
+        # the plant's springs as set in its context (the bushing to the boot apart)
+        springs = np.array(
+            [
+                -sp.GetStiffness(ctx) * (qj - sp.GetNominalAngle(ctx))
+                for sp, qj in zip(leg.springs, q, strict=True)
+            ]
+        )
+        v = [j.velocity_start() for j in leg.joints]
+        applied = system.get_output_port(0).Eval(system.GetMyContextFromRoot(root))[v]
+        expected = PassiveTorques(tone, q, np.zeros(3))
+        np.testing.assert_allclose(springs + applied, expected, atol=1e-9)
+        assert np.abs(applied).max() > 0.5  # the nonlinear part is really there
+    scenario = LoadKneeSelfPacedScenario(
+        data="leg: {tone_model: riener_edrich}\nn_demonstrations: 2\nstage3_duration: 3.0\n"
+        "n_basis: 400\npath: {duration: 8.0, hold: 0.5, ramp: 1.0}\n"
+    )
+    from rehab_drake.diagrams.registry import GetExperiment
+
+    metrics = GetExperiment("knee-self-paced").metrics(scenario)
+    assert metrics["nan_signals"] == 0 and metrics["max_gap"] < 1e-3

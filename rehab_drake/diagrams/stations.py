@@ -265,7 +265,7 @@ def AddLowerLimbPr4Station(
         context = plant.CreateDefaultContext()
         for joint, value in zip(leg.joints, SetLegStaticPosture(plant, context, leg, tone), strict=True):
             joint.set_default_angle(value)
-        if leg_params.impaired:
+        if leg_params.impaired or tone.riener_edrich:  # the impairment, the nonlinear tone
             systems["passive_torques"] = AddLegPassiveTorques(builder, plant, leg, tone)
     station = Station(plant, scene_graph, robot, kin, limb=leg, limb_systems=systems)
     station.name, station.body = "lower_limb_pr4", body

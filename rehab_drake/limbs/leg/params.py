@@ -8,7 +8,7 @@ import numpy as np
 from pydrake.math import RotationMatrix
 
 from rehab_drake.common.validation import check_in_range, check_int, check_vector
-from rehab_drake.limbs.leg.riener_edrich import RienerEdrichLinearTone
+from rehab_drake.limbs.leg.riener_edrich import RienerEdrichLinearTone, RienerEdrichResidualTorques
 from rehab_drake.models.lower_limb_pr4.kinematics import P_PLATFORM_STRAP, LowerLimbPr4Kinematics
 
 JOINT_NAMES = ("hip", "knee", "ankle")
@@ -63,9 +63,12 @@ class LegParams:
             limit (deg, [0, 10]).
         tone_model: the elastic muscle tone: "linear" (``tone_stiffness`` toward the start
             posture plus ``tone_rest_offset_deg``, the default) or "riener_edrich" (the
-            passive moments of Riener and Edrich 1999, ``riener_edrich``, as a spring per
-            joint matching their moment and direct slope at the start posture; the
-            patient's and the trials' multipliers apply to it as to the linear one).
+            passive moments of Riener and Edrich 1999, ``riener_edrich``: the double
+            exponentials with their cross-joint coupling, each joint's moment scaled by the
+            patient's and the trial's multipliers and ``tone_scale`` and shifted by the rest
+            offsets, ``RienerEdrichToneTorques``; in the plant the tangent at the start
+            posture is the joints' springs, handled implicitly by the discrete plant, and
+            the remainder, ``RienerEdrichResidualTorques``, is added by LegPassiveTorques).
         tone_scale: factor on the tone's stiffness, both models ([0.1, 10]; 1 keeps it).
         seat_hip_flexion_deg: hip flexion (deg) with the thigh horizontal (a = 0): 90 for an
             upright trunk; the Riener-Edrich moments read the hip's anatomical angle from it.
@@ -235,6 +238,9 @@ class LegParams:
             k = k * np.clip(1 + self.trial_spread * rng.standard_normal(3), 0.3, 2.0)
             d = d * np.clip(1 + self.trial_spread * rng.standard_normal(3), 0.3, 2.0)
             rest = rest + np.deg2rad(self.trial_rest_spread_deg) * rng.standard_normal(3)
+        reference = ()
+        if self.tone_model == "riener_edrich":
+            reference = (*(float(v) for v in self.start_posture()), float(self.seat_hip_flexion_deg))
         return LegTone(
             stiffness=tuple(k),
             damping=tuple(d),
@@ -242,6 +248,7 @@ class LegParams:
             knee_limit=np.deg2rad(self.knee_rom_limit_deg) if self.impaired else -np.inf,
             impairment_stiffness=self.impairment_stiffness if self.impaired else 0.0,
             impairment_damping=self.impairment_damping if self.impaired else 0.0,
+            riener_edrich=reference,
         )
 
     def attempt_variation(self, attempt: int) -> typing.Tuple[float, float]:
@@ -267,6 +274,10 @@ class LegTone:
 
     stiffness, damping, rest: per joint (hip, knee, ankle), N m/rad, N m s/rad, rad.
     knee_limit: knee flexion (rad) below which the impairment acts (-inf: healthy).
+    riener_edrich: empty for the linear tone; for the Riener-Edrich tone its reference
+        (q0 = the start posture's a, b, c in rad, then the seat's hip flexion in deg): the
+        elastic torque is then ``RienerEdrichToneTorques(q, stiffness, rest, q0, seat)``,
+        of which ``-stiffness (q - rest)`` (the springs) is the tangent at q - o = q0.
     """
 
     stiffness: tuple
@@ -275,6 +286,15 @@ class LegTone:
     knee_limit: float
     impairment_stiffness: float
     impairment_damping: float
+    riener_edrich: tuple = ()
+
+    def ResidualTorques(self, q) -> np.ndarray:
+        """The elastic torque beyond the springs ``-stiffness (q - rest)`` at angles q (rad):
+        zero for the linear tone, ``RienerEdrichResidualTorques`` for the Riener-Edrich one."""
+        if not self.riener_edrich:
+            return np.zeros(3)
+        reference = self.riener_edrich
+        return RienerEdrichResidualTorques(q, self.stiffness, self.rest, reference[:3], reference[3])
 
     def impairment_vector(self) -> np.ndarray:
         """[knee_limit, impairment_stiffness, impairment_damping] (LegPassiveTorques')."""
@@ -294,7 +314,8 @@ class LegTone:
 def PassiveTorques(tone: LegTone, q, v) -> np.ndarray:
     """Muscle tone and impairment torques [hip, knee, ankle] (N m) at angles q, rates v.
 
-    ``tau = -k (q - rest) - d v``; impaired knee, when ``b < knee_limit``:
+    ``tau = -k (q - rest) - d v`` (plus ``tone.ResidualTorques(q)`` for the Riener-Edrich
+    tone); impaired knee, when ``b < knee_limit``:
     ``tau_knee += k_i (knee_limit - b) - d_i min(v_knee, 0)`` (it pushes toward flexion and
     damps only further extension). In the plant the elastic tone is a ``RevoluteSpring``
     per joint and the viscous tone the joints' damping (``SetLegTone``); only the
@@ -303,6 +324,8 @@ def PassiveTorques(tone: LegTone, q, v) -> np.ndarray:
     q = np.asarray(q, float)
     v = np.asarray(v, float)
     tau = -np.asarray(tone.stiffness) * (q - np.asarray(tone.rest)) - np.asarray(tone.damping) * v
+    if tone.riener_edrich:
+        tau = tau + tone.ResidualTorques(q)
     tau[1] += ImpairmentTorque(
         tone.knee_limit, tone.impairment_stiffness, tone.impairment_damping, q[1], v[1]
     )

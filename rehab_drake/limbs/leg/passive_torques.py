@@ -9,6 +9,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from rehab_drake.limbs.leg.params import ImpairmentTorque, LegTone
 from rehab_drake.limbs.leg.plant import LegHandles, SetLegTone
+from rehab_drake.limbs.leg.riener_edrich import RienerEdrichLegTorques, RienerEdrichLinearTone
 
 
 class LegPassiveTorques(LeafSystem):
@@ -27,8 +28,10 @@ class LegPassiveTorques(LeafSystem):
     ``plant.get_state_output_port(leg.model_instance)``); ``generalized_force`` has the
     plant's ``num_velocities()`` entries, zero except at the knee (connect to
     ``plant.get_applied_generalized_force_input_port()``): the impairment of
-    ``PassiveTorques``, a stiff one-sided torque beyond the knee's range limit. The muscle
-    tone is in the plant (springs and joint damping, ``SetLegTone``), gravity too. The
+    ``PassiveTorques``, a stiff one-sided torque beyond the knee's range limit, and, with
+    the Riener-Edrich tone (``LegParams.tone_model``), that tone's remainder beyond the
+    plant's springs on all three joints (``LegTone.ResidualTorques``). The muscle tone's
+    springs are in the plant (springs and joint damping, ``SetLegTone``), gravity too. The
     impairment is a numeric parameter (``SetTone``), so each trial changes a Context.
 
     With ``leg.params.attempts_vary`` the patient changes between attempts (LegParams
@@ -69,6 +72,16 @@ class LegPassiveTorques(LeafSystem):
         self._knee_v = leg.knee.velocity_start()
         tone = tone or leg.params.trial_tone()
         self._tone_index = self.DeclareNumericParameter(BasicVector(tone.impairment_vector()))
+        # the Riener-Edrich tone's remainder beyond the plant's springs: its reference is
+        # the leg's (fixed), the trial's stiffness and rest a numeric parameter
+        self._reference = tuple(tone.riener_edrich)
+        self._elastic_index = None
+        if self._reference:
+            self._elastic_index = self.DeclareNumericParameter(
+                BasicVector(np.concatenate([tone.stiffness, tone.rest]))
+            )
+            self._leg_v = [j.velocity_start() for j in leg.joints]
+            self._k0, self._rest0 = RienerEdrichLinearTone(self._reference[:3], self._reference[3])
         self._state = self.DeclareVectorInputPort("leg_state", 6)
         params = leg.params
         self._attempts = None
@@ -87,8 +100,17 @@ class LegPassiveTorques(LeafSystem):
     def SetTone(self, root_context, tone: LegTone) -> None:
         """Sets one trial in the diagram's ``root_context``: this system's impairment and,
         through ``SetLegTone``, the plant's springs and damping."""
+        if tuple(tone.riener_edrich) != self._reference:
+            raise ValueError(
+                "tone.riener_edrich must be the tone model this system was built for "
+                f"({self._reference or 'linear'}), got {tone.riener_edrich or 'linear'}"
+            )
         context = self.GetMyContextFromRoot(root_context)
         context.get_mutable_numeric_parameter(self._tone_index).SetFromVector(tone.impairment_vector())
+        if self._elastic_index is not None:
+            context.get_mutable_numeric_parameter(self._elastic_index).SetFromVector(
+                np.concatenate([tone.stiffness, tone.rest])
+            )
         SetLegTone(self._plant, self._plant.GetMyMutableContextFromRoot(root_context), self._leg, tone)
 
     def GetTone(self, context) -> np.ndarray:
@@ -120,13 +142,26 @@ class LegPassiveTorques(LeafSystem):
         _, _, relax, scale = context.get_discrete_state(self._attempts).get_value()
         out = np.zeros(self._nv)
         out[self._knee_v] = ImpairmentTorque(limit - relax, scale * k_i, scale * d_i, x[1], x[4])
+        self._add_residual(context, x, out)
         output.SetFromVector(out)
+
+    def _add_residual(self, context, x, out):
+        if self._elastic_index is None:
+            return
+        # RienerEdrichResidualTorques with the reference's tangent (k0, rest0) computed once
+        elastic = context.get_numeric_parameter(self._elastic_index).get_value()
+        k, rest, q = elastic[:3], elastic[3:], x[:3]
+        tone = (k / self._k0) * RienerEdrichLegTorques(q - (rest - self._rest0), self._reference[3])
+        tau = tone + k * (q - rest)
+        for i, v in enumerate(self._leg_v):
+            out[v] += tau[i]
 
     def _calc(self, context, output):
         x = self._state.Eval(context)
         limit, k_i, d_i = context.get_numeric_parameter(self._tone_index).get_value()
         out = np.zeros(self._nv)
         out[self._knee_v] = ImpairmentTorque(limit, k_i, d_i, x[1], x[4])
+        self._add_residual(context, x, out)
         output.SetFromVector(out)
 
 

@@ -177,13 +177,15 @@ def SetLegTone(plant, plant_context, leg: LegHandles, tone: LegTone) -> None:
 def LegGeneralizedForces(plant, plant_context, leg: LegHandles, tone: typing.Optional[LegTone] = None):
     """Net static torque (N m) at the leg's hip, knee and ankle with the plant at rest:
     gravity, the bushing and the tone's springs (the plant's force elements; ``tone`` is set
-    into ``plant_context`` first) plus the impairment."""
+    into ``plant_context`` first) plus the tone's remainder beyond the springs (the
+    Riener-Edrich tone's, ``LegTone.ResidualTorques``) and the impairment."""
     tone = tone or leg.params.trial_tone()
     SetLegTone(plant, plant_context, leg, tone)
     forces = MultibodyForces(plant)
     plant.CalcForceElementsContribution(plant_context, forces)
     tau_id = plant.CalcInverseDynamics(plant_context, np.zeros(plant.num_velocities()), forces)
     tau = -tau_id[[j.velocity_start() for j in leg.joints]]
+    tau += tone.ResidualTorques([j.get_angle(plant_context) for j in leg.joints])
     tau[1] += ImpairmentTorque(
         tone.knee_limit,
         tone.impairment_stiffness,

@@ -136,3 +136,28 @@ def RienerEdrichLinearTone(q0, seat_hip_flexion_deg: float = 90.0):
         raise ValueError(f"the Riener-Edrich moments are not restoring at q = {q0} rad (stiffness {k})")
     tau0 = RienerEdrichLegTorques(q0, seat_hip_flexion_deg)
     return k, q0 + tau0 / k
+
+
+def RienerEdrichToneTorques(q, stiffness, rest, q0, seat_hip_flexion_deg: float = 90.0) -> np.ndarray:
+    """The leg's elastic tone (N m on a, b, c at angles q, rad) in the Riener-Edrich model
+    as one trial realises it: the published moments, coupling and all, scaled per joint by
+    the trial's multiplier and shifted by its rest offset,
+
+        tau_j(q) = m_j tau_RE,j(q - o),   m = stiffness / k0,   o = rest - rest0,
+
+    with (k0, rest0) = ``RienerEdrichLinearTone(q0)``. So the linear tone of the same
+    ``stiffness`` and ``rest`` is this law's tangent (value and direct slope) at q - o = q0,
+    and ``stiffness = k0``, ``rest = rest0`` give the published moments unchanged."""
+    k0, rest0 = RienerEdrichLinearTone(q0, seat_hip_flexion_deg)
+    m = np.asarray(stiffness, float) / k0
+    offset = np.asarray(rest, float) - rest0
+    return m * RienerEdrichLegTorques(np.asarray(q, float) - offset, seat_hip_flexion_deg)
+
+
+def RienerEdrichResidualTorques(q, stiffness, rest, q0, seat_hip_flexion_deg: float = 90.0) -> np.ndarray:
+    """``RienerEdrichToneTorques`` less the linear springs ``-stiffness (q - rest)``: the part of
+    the nonlinear tone the plant's springs do not carry (zero, with zero slope on the
+    diagonal, at q - o = q0)."""
+    q = np.asarray(q, float)
+    springs = -np.asarray(stiffness, float) * (q - np.asarray(rest, float))
+    return RienerEdrichToneTorques(q, stiffness, rest, q0, seat_hip_flexion_deg) - springs
