@@ -365,3 +365,30 @@ def test_attempts_off_leave_the_system_as_it_was():
     event = on.torques.GetUniquePeriodicDiscreteUpdateAttribute()
     assert event.period_sec() == pytest.approx(on.torques.ATTEMPT_STEPS * 0.01)
     assert on.torques.ATTEMPT_STEPS in (1, 2, 4, 8, 16)
+
+
+def test_the_straps_damping_is_checked_against_the_plant_step_and_sized_to_the_foot():
+    """The strap (a bushing) acts explicitly in the discrete plant: its damping on the foot's
+    pitch inertia must stay within STRAP_DAMPING_STEP_LIMIT at the plant's step. The
+    default passes with room; a light foot in a too-damped strap is refused by name; an
+    anthropometric leg's strap is sized to its foot and the light foot then runs the path
+    at 10 ms with the force of a healthy leg (with the old 0.5 N m s/rad strap it diverged
+    to 1300 N)."""
+    from rehab_drake.limbs.leg import STRAP_DAMPING_STEP_LIMIT, LegAnthropometry
+
+    p = LegParams()
+    assert p.strap_torque_damping * 0.01 / p.foot_pitch_inertia() == pytest.approx(0.963, abs=1e-3)
+    p.check_strap_step(0.01)
+    light = dc.replace(p, foot_mass=0.5, strap_torque_damping=0.5)
+    with pytest.raises(ValueError, match=r"strap_torque_damping must be in \[0, 0.203\] N m s/rad"):
+        light.check_strap_step(0.01)
+    with pytest.raises(ValueError, match="strap_torque_damping"):
+        _station(light, time_step=0.01)
+    light.check_strap_step(0.002)  # a finer step takes it
+    small = LegAnthropometry(1.5993, 60.18, "female")  # a 0.78 kg foot
+    leg = dc.replace(p, **small)
+    ratio = leg.strap_torque_damping * 0.01 / leg.foot_pitch_inertia()
+    assert ratio == pytest.approx(0.963, abs=1e-3) and ratio < STRAP_DAMPING_STEP_LIMIT
+    assert leg.strap_torque_damping < p.strap_torque_damping
+    force = _force_along_path(leg, time_step=0.01, duration=21.0)
+    assert np.all(np.isfinite(force)) and force[:, 1].max() < 30.0

@@ -45,7 +45,9 @@ rises from ~0 to about 18 N over the exercise, as in the lab's demonstrations (d
 
 from rehab_drake.limbs.leg.anthropometry import DE_LEVA_1996, LegAnthropometry
 from rehab_drake.limbs.leg.params import (
+    FOOT_GYRATION,
     JOINT_NAMES,
+    STRAP_DAMPING_STEP_LIMIT,
     TONE_MODELS,
     ImpairmentTorque,
     LegParams,
@@ -53,6 +55,7 @@ from rehab_drake.limbs.leg.params import (
     LegTone,
     PassiveTorques,
     StrapPosition,
+    StrapScaledToFoot,
 )
 from rehab_drake.limbs.leg.passive_torques import AddLegPassiveTorques, LegPassiveTorques
 from rehab_drake.limbs.leg.plant import (
@@ -69,12 +72,16 @@ from rehab_drake.limbs.leg.riener_edrich import (
     RienerEdrichLegTorques,
     RienerEdrichLinearTone,
     RienerEdrichMoments,
+    RienerEdrichResidualTorques,
     RienerEdrichStiffness,
+    RienerEdrichToneTorques,
 )
 
 __all__ = [
     "DE_LEVA_1996",
+    "FOOT_GYRATION",
     "JOINT_NAMES",
+    "STRAP_DAMPING_STEP_LIMIT",
     "TONE_MODELS",
     "AddLeg",
     "AddLegPassiveTorques",
@@ -91,10 +98,13 @@ __all__ = [
     "RienerEdrichLegTorques",
     "RienerEdrichLinearTone",
     "RienerEdrichMoments",
+    "RienerEdrichResidualTorques",
     "RienerEdrichStiffness",
+    "RienerEdrichToneTorques",
     "SetLegDefaultPose",
     "SetLegPositions",
     "SetLegStaticPosture",
     "SetLegTone",
     "StrapPosition",
+    "StrapScaledToFoot",
 ]

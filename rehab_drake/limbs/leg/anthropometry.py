@@ -24,6 +24,7 @@ leg's 0.07 m, which the boot's strap frame is built for (``LegParams.ankle_heigh
 """
 
 from rehab_drake.common.validation import check_in_range
+from rehab_drake.limbs.leg.params import StrapScaledToFoot
 
 #: de Leva (1996), Table 4: (mass fraction, length / stature) per segment, and the
 #: reference stature (m) and mass (kg), per sex.
@@ -48,8 +49,9 @@ DE_LEVA_1996 = {
 def LegAnthropometry(height: float, mass: float, sex: str = "male") -> dict:
     """The ``LegParams`` fields of a leg scaled from stature ``height`` (m, [1.2, 2.2]) and
     body mass ``mass`` (kg, [30, 200]) by de Leva (1996): thigh, shank and foot lengths and
-    masses, foot width, heel position and ankle height. A plain dict, so it serves as a
-    scenario override (``leg: {...}``)."""
+    masses, foot width, heel position and ankle height, and the boot's strap sized to the
+    foot (``StrapScaledToFoot``: a light foot in the default strap would make the discrete
+    plant diverge). A plain dict, so it serves as a scenario override (``leg: {...}``)."""
     if sex not in DE_LEVA_1996:
         raise ValueError(f"sex must be one of {', '.join(DE_LEVA_1996)}, got {sex!r}")
     check_in_range("height", height, 1.2, 2.2, "m")
@@ -62,4 +64,5 @@ def LegAnthropometry(height: float, mass: float, sex: str = "male") -> dict:
         out[f"{segment}_length"] = float(length * height)
     out["foot_width"] = float(0.38 * out["foot_length"])
     out["heel_behind_ankle"] = float(0.25 * out["foot_length"])
+    out.update(StrapScaledToFoot(out["foot_mass"], out["foot_length"]))
     return out

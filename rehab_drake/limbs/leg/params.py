@@ -16,6 +16,18 @@ JOINT_NAMES = ("hip", "knee", "ankle")
 #: The elastic tone models of ``LegParams.tone_model``.
 TONE_MODELS = ("linear", "riener_edrich")
 
+#: Radii of gyration of the foot about its centre of mass per foot length, about its x
+#: (toward the toes), y (the ankle's axis) and z axes.
+FOOT_GYRATION = (0.124, 0.257, 0.245)
+
+#: The largest ``strap_torque_damping h / I_foot`` (h the plant's step, I_foot the foot's
+#: pitch inertia, ``LegParams.foot_pitch_inertia``) a leg may have. The strap is a bushing,
+#: a force element the discrete plant applies explicitly, so its damping on the light foot
+#: diverges past the explicit bound c h / I = 2 (measured on the knee path at 10 ms: 1.85
+#: runs, 2.6 diverges within seconds to a 20 ms oscillation of the ankle and 1300 N through
+#: the boot, or the solver's "Hessian is NaN"). 1.5 keeps a quarter of the bound in hand.
+STRAP_DAMPING_STEP_LIMIT = 1.5
+
 
 def _check_per_joint(name, values, lo, hi, unit):
     """Three values (hip, knee, ankle), each in [lo, hi]: ``name[knee]`` in the message."""
@@ -40,6 +52,14 @@ class LegParams:
             (X_m, Z_m, theta, psi) = (-0.18, 0.9, 0, 0).
         strap_force_stiffness, strap_force_damping: bushing translation (N/m, N s/m).
         strap_torque_stiffness, strap_torque_damping: bushing rotation (N m/rad, N m s/rad).
+            The damping acts explicitly in the discrete plant on the foot's small pitch
+            inertia: ``strap_torque_damping * time_step / foot_pitch_inertia()`` must stay
+            at most STRAP_DAMPING_STEP_LIMIT (AddLeg checks it). The default 0.25 gives
+            0.96 at 10 ms for the default foot (0.5, the value before, gave 1.93, a few per
+            cent from divergence, reached by a 0.78 kg foot); the knee run's figures moved
+            by under 1 % with it (peak z 12.19 -> 12.12, the healthy check's 3.68 -> 3.65).
+            A leg scaled from anthropometry gets a strap scaled to its foot
+            (``StrapScaledToFoot``).
         tone_stiffness: nominal muscle-tone stiffness at hip, knee, ankle (N m/rad).
         tone_damping: nominal muscle-tone damping at hip, knee, ankle (N m s/rad).
         tone_rest_offset_deg: rest posture minus the start posture (deg).
@@ -129,7 +149,7 @@ class LegParams:
     strap_force_stiffness: float = 20000.0
     strap_force_damping: float = 100.0
     strap_torque_stiffness: float = 50.0
-    strap_torque_damping: float = 0.5
+    strap_torque_damping: float = 0.25
     tone_stiffness: typing.List[float] = dc.field(default_factory=lambda: [4.0, 6.0, 3.0])
     tone_damping: typing.List[float] = dc.field(default_factory=lambda: [1.0, 0.8, 0.2])
     tone_rest_offset_deg: typing.List[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
@@ -200,6 +220,28 @@ class LegParams:
     def mass(self) -> float:
         return self.thigh_mass + self.shank_mass + self.foot_mass
 
+    def foot_pitch_inertia(self) -> float:
+        """The foot's moment of inertia about its centre of mass and the ankle's axis (y),
+        kg m^2: ``foot_mass (FOOT_GYRATION[1] foot_length)^2``."""
+        return self.foot_mass * (FOOT_GYRATION[1] * self.foot_length) ** 2
+
+    def check_strap_step(self, time_step: float) -> None:
+        """ValueError naming ``strap_torque_damping`` and its allowed range when the strap's
+        damping is too large for this foot at a discrete plant's ``time_step`` (s; 0, a
+        continuous plant, always passes): see STRAP_DAMPING_STEP_LIMIT."""
+        if not time_step > 0:
+            return
+        inertia = self.foot_pitch_inertia()
+        ratio = self.strap_torque_damping * time_step / inertia
+        if ratio > STRAP_DAMPING_STEP_LIMIT:
+            top = STRAP_DAMPING_STEP_LIMIT * inertia / time_step
+            raise ValueError(
+                f"strap_torque_damping must be in [0, {top:.3g}] N m s/rad for this foot "
+                f"({self.foot_mass:.3g} kg, {self.foot_length:.3g} m: pitch inertia {inertia:.3g} kg m^2) "
+                f"at the plant's {time_step:g} s step (the strap acts explicitly: damping x step / "
+                f"inertia must stay <= {STRAP_DAMPING_STEP_LIMIT}), got {self.strap_torque_damping:g}"
+            )
+
     def p_WHip(self) -> np.ndarray:
         """The hip centre in the world (m)."""
         if self.hip_position is not None:
@@ -266,6 +308,21 @@ class LegParams:
             if j == k:
                 scale = (1.0 - self.attempt_fatigue) ** k * np.exp(self.attempt_tone_spread * n_j)
         return float(np.deg2rad(relax)), float(scale)
+
+
+def StrapScaledToFoot(foot_mass: float, foot_length: float) -> dict:
+    """``strap_torque_stiffness`` and ``strap_torque_damping`` of a boot's strap sized to a
+    foot of ``foot_mass`` (kg) and ``foot_length`` (m): the default strap's, scaled with the
+    foot's pitch inertia against the default foot's, so the foot-in-boot rotation keeps the
+    default's natural frequency and damping ratio, and its damping step ratio (0.96 at
+    10 ms, STRAP_DAMPING_STEP_LIMIT) whatever the patient's size."""
+    default = LegParams()
+    scale = dc.replace(default, foot_mass=foot_mass, foot_length=foot_length).foot_pitch_inertia()
+    scale /= default.foot_pitch_inertia()
+    return dict(
+        strap_torque_stiffness=float(default.strap_torque_stiffness * scale),
+        strap_torque_damping=float(default.strap_torque_damping * scale),
+    )
 
 
 @dc.dataclass(frozen=True)

@@ -17,7 +17,7 @@ from pydrake.multibody.tree import (
     SpatialInertia,
 )
 
-from rehab_drake.limbs.leg.params import ImpairmentTorque, LegParams, LegPosture, LegTone
+from rehab_drake.limbs.leg.params import FOOT_GYRATION, ImpairmentTorque, LegParams, LegPosture, LegTone
 
 
 @dc.dataclass
@@ -65,11 +65,13 @@ def AddLeg(
     ``RevoluteSpring`` per joint (elastic part) and the joints' damping (viscous part);
     ``SetLegTone`` changes both per trial in a Context. The impairment is
     ``LegPassiveTorques``.
-    Visual geometry is registered when the plant has a SceneGraph.
+    Visual geometry is registered when the plant has a SceneGraph. A strap too damped
+    for the foot at the plant's step raises ValueError (``LegParams.check_strap_step``).
     """
     if plant.is_finalized():
         raise ValueError("AddLeg needs a plant that is not finalized yet")
     p = params
+    p.check_strap_step(plant.time_step())
     inst = plant.AddModelInstance(name)
     lt, ls, lf = p.thigh_length, p.shank_length, p.foot_length
     thigh = plant.AddRigidBody(
@@ -80,7 +82,7 @@ def AddLeg(
     )
     foot_com = [-p.heel_behind_ankle + 0.4415 * lf, 0, -0.5 * p.ankle_height]
     foot = plant.AddRigidBody(
-        "foot", inst, _segment_inertia(p.foot_mass, foot_com, 0.124 * lf, 0.257 * lf, 0.245 * lf)
+        "foot", inst, _segment_inertia(p.foot_mass, foot_com, *(r * lf for r in FOOT_GYRATION))
     )
 
     hip_frame = plant.AddFrame(
