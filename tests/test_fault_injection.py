@@ -86,6 +86,14 @@ def test_faults_validate_and_load_from_yaml():
         SensorFault, data="type: spike\nonset: 1.0\nduration: .inf\nmagnitude: 3\nchannels: [5]"
     )
     assert fault == SensorFault("spike", 1.0, math.inf, 3.0, (5,)) and fault.active(1e6)
+    # in a scenario's list, an item's unwritten fields take SensorFault's defaults
+    from rehab_drake.diagrams.knee_self_paced import LoadKneeSelfPacedScenario
+
+    scenario = LoadKneeSelfPacedScenario(
+        data="faults: [{type: nan, onset: 3.0, duration: 0.5}, {type: stuck}]"
+    )
+    assert scenario.faults == (SensorFault("nan", 3.0, 0.5), SensorFault("stuck"))
+    assert LoadKneeSelfPacedScenario(data="safety: {stale_time: null}").safety.stale_time is None
     for kwargs, text in (
         (dict(type="glitch"), "type must be one of"),
         (dict(onset=-1.0), "onset must be"),

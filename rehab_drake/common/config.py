@@ -21,6 +21,7 @@ its section (``gate.z_lim must be > 0, got 0.0``). All of these are ``ConfigErro
 ValueError.
 """
 
+import copy
 import dataclasses as dc
 import difflib
 import functools
@@ -42,12 +43,25 @@ class ConfigError(ValueError):
 
 @functools.lru_cache(maxsize=None)
 def _mirror(schema):
-    """A mutable dataclass with ``schema``'s fields and defaults, without validation."""
+    """A mutable dataclass with ``schema``'s fields and defaults, without validation. The
+    defaults matter for an item of a list of dataclasses (``faults: [{type: nan}]``), which
+    ``yaml_load_typed`` builds from the mirror's own defaults; a field without a default
+    defaults to None (and the schema then names it)."""
     fields = []
     for f in dc.fields(schema):
         if not f.init:
             continue
-        fields.append((f.name, _mirror_type(f.type), dc.field(default=None)))
+        if f.default is not dc.MISSING:
+            default = _to_mirror(f.default, f.type)
+        elif f.default_factory is not dc.MISSING:
+            default = _to_mirror(f.default_factory(), f.type)
+        else:
+            default = None
+        if isinstance(default, (list, dict)) or dc.is_dataclass(default):
+            field = dc.field(default_factory=functools.partial(copy.deepcopy, default))
+        else:
+            field = dc.field(default=default)
+        fields.append((f.name, _mirror_type(f.type), field))
     return dc.make_dataclass(f"_{schema.__name__}Yaml", fields)
 
 
