@@ -1,9 +1,15 @@
 """Paper 001 on the 3-PRS ankle robot with the patient's foot (section 5.2): a DMP with
 phase stopping, ILC offset memory with admittance feedback, the soft emergency stop.
 
-    plant (robot + foot) -> ForceTorqueSensor -> DesiredForceProfile -> IlcOffsetMemory
-        -> Ankle3PrsWorkspaceCommand -> SoftEmergencyStop -> joint control -> plant
+    plant (robot + foot) -> ForceTorqueSensor [-> SensorFaultInjector] -> DesiredForceProfile
+        -> IlcOffsetMemory -> Ankle3PrsWorkspaceCommand -> SoftEmergencyStop
+        [-> SafetySupervisor] -> joint control -> plant
     PhaseStoppingDmp -> q_DMP, phase; the force's excess over the threshold slows the phase
+
+The protective-stop supervisor (``scenario.safety``, on by default) watches the sensor and
+the joint command and, on a stop, brings the platform to the soft stop's rest pose and
+holds the exercise; ``rehab-drake faults ankle-ilc`` runs the fault matrix
+(``AnkleIlcFaultHooks``).
 
 Scenarios: ``ankle_ilc.yaml`` (Fig. 10, the default), ``ankle_ilc_heave.yaml`` (Fig. 8),
 ``ankle_ilc_threshold.yaml`` (Fig. 9), ``ankle_ilc_restore.yaml`` (range restoring),
@@ -23,7 +29,7 @@ from rehab_drake.diagrams.ankle_ilc.metrics import (
     FormatAnkleIlcSummary,
     MeasureAnkleIlc,
 )
-from rehab_drake.diagrams.ankle_ilc.run import RunAnkleIlc, RunAnkleIlcToFiles
+from rehab_drake.diagrams.ankle_ilc.run import AnkleIlcFaultHooks, RunAnkleIlc, RunAnkleIlcToFiles
 from rehab_drake.diagrams.ankle_ilc.scenario import (
     SCENARIO_FILE,
     VARIANTS,
@@ -37,6 +43,7 @@ __all__ = [
     "SCENARIO_FILE",
     "VARIANTS",
     "AnkleIlcDiagram",
+    "AnkleIlcFaultHooks",
     "AnkleIlcMetrics",
     "AnkleIlcScenario",
     "ButtonPress",
@@ -58,4 +65,5 @@ EXPERIMENT = Experiment(
     loader=LoadAnkleIlcScenario,
     main=RunAnkleIlcToFiles,
     metrics=AnkleIlcRunMetrics,
+    faults=AnkleIlcFaultHooks(),
 )

@@ -115,3 +115,13 @@ visualization:
   delete_on_initialization_event: true
   enable_alpha_sliders: false
 random_seed: 0
+safety:
+  enabled: true
+  region: lower_leg
+  stop_fraction: 0.8
+  rate_limit: 0.1
+  stale_time: 0.1
+  rest_time: 3.0
+  time_step: 0.01
+workspace_margin: 0.01     # m inside the prismatic joints' limits
+faults: []                 # sensor faults (SensorFault: type, onset, duration, magnitude, channels)

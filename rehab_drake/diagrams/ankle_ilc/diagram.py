@@ -1,20 +1,30 @@
 """The diagram of paper 001's framework (Fig. 6) on the 3-PRS with the patient's foot.
 
-plant (robot + foot) -> ForceTorqueSensor -> DesiredForceProfile (e = F_d - F, eq. 13)
-    -> force per degree of freedom (MatrixGain) -> IlcOffsetMemory (eqs. 14, 17-19)
-    -> Ankle3PrsWorkspaceCommand (inverse kinematics, clamped to the workspace)
-    -> SoftEmergencyStop (joint space) -> joint control at 100 Hz -> plant
+plant (robot + foot) -> ForceTorqueSensor [-> SensorFaultInjector] -> DesiredForceProfile
+    (e = F_d - F, eq. 13) -> force per degree of freedom (MatrixGain) -> IlcOffsetMemory
+    (eqs. 14, 17-19) -> Ankle3PrsWorkspaceCommand (inverse kinematics, clamped to the
+    workspace) -> SoftEmergencyStop (joint space) [-> SafetySupervisor] -> joint control at
+    100 Hz -> plant
 PhaseStoppingDmp (eqs. 9-12, 15) -> q_DMP and the phase; the ILC's excess over the
 threshold slows the phase (eq. 15), the emergency stop's nu holds it.
+
+The supervisor (``scenario.safety``, on by default) watches the sensor's (possibly faulty)
+wrench and the soft stop's joint command; its ``stopped`` presses the soft stop's button
+too. The injector (``scenario.faults``, none by default) is added only when faults are
+listed.
 """
 
 import copy
 import dataclasses as dc
+import typing
 
 import numpy as np
 from pydrake.symbolic import Variable
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import (
+    Adder,
+    ConstantVectorSource,
+    Demultiplexer,
     MatrixGain,
     Multiplexer,
     SymbolicVectorSystem,
@@ -27,7 +37,7 @@ from rehab_drake.diagrams.ankle_ilc.scenario import AnkleIlcScenario
 from rehab_drake.diagrams.stations import AddAnkle3PrsStation
 from rehab_drake.learning import fit_dmp
 from rehab_drake.models.ankle_3prs.exercises import RepetitionPoses
-from rehab_drake.models.ankle_3prs.kinematics import Ankle3PrsKinematics
+from rehab_drake.models.ankle_3prs.kinematics import SENSOR_WELD, Ankle3PrsKinematics
 from rehab_drake.systems import (
     AddAnkle3PrsJointControl,
     DesiredForceProfile,
@@ -35,6 +45,9 @@ from rehab_drake.systems import (
     PhaseStoppingDmp,
     SoftEmergencyStop,
 )
+from rehab_drake.systems.fault_injection import AddSensorFaults, SensorFaultInjector
+from rehab_drake.systems.force_sensing import AddForceTorqueSensor
+from rehab_drake.systems.safety_supervisor import SafetyStatusDisplay, SafetySupervisor
 from rehab_drake.systems.workspace_command import Ankle3PrsWorkspaceCommand
 
 #: The force per degree of freedom [f_z, m_beta, m_gamma] that the robot exerts on the
@@ -58,6 +71,8 @@ class AnkleIlcDiagram:
     command: Ankle3PrsWorkspaceCommand
     estop: SoftEmergencyStop
     loggers: dict
+    supervisor: typing.Optional[SafetySupervisor] = None
+    injector: typing.Optional[SensorFaultInjector] = None
 
 
 def ExercisePoses(scenario: AnkleIlcScenario, kinematics=None) -> np.ndarray:
@@ -89,7 +104,12 @@ def _ButtonSource(presses, end: float):
 
 
 def MakeAnkleIlcDiagram(
-    scenario: AnkleIlcScenario, dmp_model=None, profile=None, meshcat=None
+    scenario: AnkleIlcScenario,
+    dmp_model=None,
+    profile=None,
+    meshcat=None,
+    emergency_button_time: typing.Optional[float] = None,
+    fault_logs: bool = False,
 ) -> AnkleIlcDiagram:
     """Builds the diagram of paper 001's Fig. 6 for ``scenario`` (copied, never changed).
 
@@ -100,9 +120,45 @@ def MakeAnkleIlcDiagram(
             through ``DesiredForceProfile``; None (the default) is F_d = M_d = 0, the
             desired force of paper 001's Figs. 8-10, as a gain on the wrench (the same
             error as ``DesiredForceProfile`` of a zero profile, without its Python system).
-        meshcat: a Meshcat to draw the robot, the foot and the seated patient in.
+        meshcat: a Meshcat to draw the robot, the foot and the seated patient in (and the
+            supervisor's state, a light above the boot: green, or red on a stop).
+        emergency_button_time: when the supervisor's emergency button (a latching one,
+            not paper 001's soft-stop button of ``scenario.button_presses``) is pressed
+            and held, s; None: never. Needs ``scenario.safety.enabled``.
+        fault_logs: log what the fault matrix measures as well: ``wrench`` (the sensor's
+            reading before any injected fault), ``contact_wrench`` (the same sensor's tared
+            reading without its low-pass, from a second, fault-free sensor model at the
+            same weld: the force the foot gets at each sample).
+
+    Logged every 10 ms (``loggers``): the memory's and the DMP's signals, ``joint_command``
+    (the soft stop's output), with the supervisor ``safety`` (its ``status``) and
+    ``safe_command`` (its [q; q_dot], what the joint control gets: the same numbers as the
+    soft stop's while no stop is latched), with faults ``sensed_wrench`` (the reading as
+    its consumers got it).
+
+    The supervisor (``scenario.safety.enabled``) is the last system before the joint
+    control, so its guarantee (a finite command within the joints' stroke less
+    ``workspace_margin``, moving at most ``rate_limit``) holds for exactly what the plant
+    gets, whatever the systems before it send. On a stop it brings the command along a
+    quintic over ``rest_time`` to the soft stop's rest pose in joint space (q = 0), and its
+    ``stopped`` is added to paper 001's button at the soft stop (pressed at >= 0.5): the soft
+    stop's nu goes to 0, which holds the DMP's phase and suspends the memory's learning (its
+    ``relative_velocity``), and the soft stop's own command travels to the same rest pose.
+    The choice: the soft stop alone cannot be the protective stop, since it sits before
+    the supervisor's check and a fault of its input (a non-finite command) holds its output
+    rather than resting; the supervisor's own ramp alone would leave the exercise running
+    (the phase and the memory would go on against a robot at rest). The held command's
+    position is continuous at the stop; its velocity goes to 0 there and follows the
+    quintic (zero velocity and acceleration at both ends).
+
+    The repetition in progress at a stop is abandoned: the phase is held, so it never
+    reaches the boundary at which the memory fits its samples (eq. 19), and the offset
+    stays the one learned from the last finished repetition. The stop is latched (the
+    supervisor's ``reset`` is held at 0 here), so it ends the session (``RunAnkleIlc``).
     """
     scenario = copy.deepcopy(scenario)
+    if emergency_button_time is not None and not scenario.safety.enabled:
+        raise ValueError("emergency_button_time needs the supervisor (safety.enabled)")
     dmp_model = FitAnkleExerciseDmp(scenario) if dmp_model is None else dmp_model
     kin = Ankle3PrsKinematics()
     b = DiagramBuilder()
@@ -111,9 +167,14 @@ def MakeAnkleIlcDiagram(
     force = b.AddNamedSystem("force_per_dof", MatrixGain(DOF_FROM_WRENCH))
     ilc = b.AddNamedSystem("ilc", IlcOffsetMemory(scenario.ilc, initial_position=kin.home_pose))
     command = b.AddNamedSystem("workspace_command", Ankle3PrsWorkspaceCommand(kin))
-    estop = b.AddNamedSystem("emergency_stop", SoftEmergencyStop(np.zeros(3), scenario.estop, np.zeros(3)))
+    rest = np.zeros(3)  # the rest pose heave 0.3 m, roll = pitch = 0, in joint space
+    estop = b.AddNamedSystem("emergency_stop", SoftEmergencyStop(rest, scenario.estop, np.zeros(3)))
     button = b.AddNamedSystem("button", _ButtonSource(scenario.button_presses, scenario.duration))
-    wrench = station.ports["wrench"]
+    # the sensor's reading as its consumers get it: with the scenario's faults, if any
+    wrench = AddSensorFaults(
+        b, station.ports["wrench"], scenario.faults, scenario.sensor.time_step, scenario.random_seed
+    )
+    injector = b.GetSubsystemByName("sensor_faults") if scenario.faults else None
     b.Connect(wrench, force.get_input_port())
     if profile is None:  # F_d = 0: e_q = -F, a C++ gain on the wrench, no Python system
         to_dof = b.AddNamedSystem("force_error_per_dof", MatrixGain(-DOF_FROM_WRENCH))
@@ -130,7 +191,23 @@ def MakeAnkleIlcDiagram(
     b.Connect(ilc.GetOutputPort("error_norm"), dmp.GetInputPort("error_norm"))
     b.Connect(ilc.GetOutputPort("commanded_position"), command.GetInputPort("pose"))
     b.Connect(command.GetOutputPort("position"), estop.GetInputPort("exercise_position"))
-    b.Connect(button.get_output_port(), estop.GetInputPort("button"))
+    position, velocity = estop.GetOutputPort("position"), estop.GetOutputPort("velocity")
+    supervisor = None
+    if scenario.safety.enabled:
+        supervisor = _AddSupervisor(
+            b, scenario, station, wrench, position, velocity, rest, emergency_button_time
+        )
+        # the protective stop presses paper 001's button too: button + stopped (+ 0 while
+        # running, the same numbers)
+        pressed = b.AddNamedSystem("button_or_protective_stop", Adder(2, 1))
+        b.Connect(button.get_output_port(), pressed.get_input_port(0))
+        b.Connect(supervisor.GetOutputPort("stopped"), pressed.get_input_port(1))
+        b.Connect(pressed.get_output_port(), estop.GetInputPort("button"))
+        split = b.AddNamedSystem("safe_command_split", Demultiplexer([3, 3]))
+        b.Connect(supervisor.GetOutputPort("safe_command"), split.get_input_port())
+        position, velocity = split.get_output_port(0), split.get_output_port(1)
+    else:
+        b.Connect(button.get_output_port(), estop.GetInputPort("button"))
     # the exercise waits settle_time at home (the sensor is tared meanwhile), then the
     # emergency stop's nu holds it while the button is pressed
     start = b.AddNamedSystem(
@@ -150,9 +227,7 @@ def MakeAnkleIlcDiagram(
     b.Connect(both.get_output_port(), gate.get_input_port())
     b.Connect(gate.get_output_port(), dmp.GetInputPort("relative_velocity"))
     b.Connect(gate.get_output_port(), ilc.GetInputPort("relative_velocity"))
-    AddAnkle3PrsJointControl(
-        b, station, estop.GetOutputPort("position"), estop.GetOutputPort("velocity"), scenario.joint_control
-    )
+    AddAnkle3PrsJointControl(b, station, position, velocity, scenario.joint_control)
     ports = {
         "phase": dmp.GetOutputPort("phase"),
         "q_dmp": dmp.GetOutputPort("position"),
@@ -169,6 +244,21 @@ def MakeAnkleIlcDiagram(
         "nu": gate.get_output_port(),
         "plant_state": station.ports["state"],
     }
+    if supervisor is not None:
+        ports["safety"] = supervisor.GetOutputPort("status")
+        ports["safe_command"] = supervisor.GetOutputPort("safe_command")
+    if fault_logs:
+        ports["wrench"] = station.ports["wrench"]
+        contact = AddForceTorqueSensor(
+            b,
+            station.plant,
+            station.plant.GetJointByName(SENSOR_WELD, station.robot),
+            dc.replace(scenario.sensor, cutoff_hz=None),
+            "contact_sensor",
+        )
+        ports["contact_wrench"] = contact.GetOutputPort("wrench")
+    if scenario.faults:
+        ports["sensed_wrench"] = wrench
     loggers = {}
     for name, port in ports.items():
         loggers[name] = b.AddNamedSystem(f"log_{name}", VectorLogSink(port.size(), scenario.dmp.time_step))
@@ -179,5 +269,73 @@ def MakeAnkleIlcDiagram(
         ApplyVisualization(
             b, meshcat, scenario.visualization, station.plant, station.scene_graph, station.drawings
         )
+        if supervisor is not None:
+            display = b.AddNamedSystem(
+                "safety_display",
+                SafetyStatusDisplay(
+                    meshcat,
+                    supervisor.status_size,
+                    _LightPosition(station),
+                    scenario.visualization.publish_period,
+                    radius=0.025,
+                ),
+            )
+            b.Connect(supervisor.GetOutputPort("status"), display.get_input_port())
         station.FrameCamera(meshcat)
-    return AnkleIlcDiagram(b.Build(), station, dmp, ilc, command, estop, loggers)
+    return AnkleIlcDiagram(b.Build(), station, dmp, ilc, command, estop, loggers, supervisor, injector)
+
+
+def AnkleCommandLimits(scenario: AnkleIlcScenario, station):
+    """(lower, upper): the prismatic joints' limits (actuator order, q1, q6, q8) less the
+    scenario's ``workspace_margin``, m: where the supervisor lets the joint command go."""
+    plant = station.plant
+    joints = [plant.get_joint_actuator(i).joint() for i in plant.GetJointActuatorIndices(station.robot)]
+    lower = np.array([j.position_lower_limits()[0] for j in joints]) + scenario.workspace_margin
+    upper = np.array([j.position_upper_limits()[0] for j in joints]) - scenario.workspace_margin
+    return lower, upper
+
+
+def _AddSupervisor(b, scenario, station, wrench, position, velocity, rest, emergency_button_time):
+    """The SafetySupervisor on the soft stop's joint command, watching the sensed wrench
+    (its force part's norm against the region's limit, the whole sample's freshness), with
+    the soft stop's rest pose ``rest`` (joint space) to come to on a stop; before its first
+    update it holds the robot's home (the same pose)."""
+    lower, upper = AnkleCommandLimits(scenario, station)
+    supervisor = b.AddNamedSystem(
+        "safety_supervisor",
+        SafetySupervisor(
+            scenario.safety,
+            lower,
+            upper,
+            force_size=6,
+            sample_size=6,
+            force_indices=(3, 4, 5),
+            with_velocity=True,
+            rest=rest,
+            initial_command=rest,
+        ),
+    )
+    b.Connect(wrench, supervisor.GetInputPort("force"))
+    b.Connect(wrench, supervisor.GetInputPort("sample"))
+    b.Connect(position, supervisor.GetInputPort("command"))
+    b.Connect(velocity, supervisor.GetInputPort("command_velocity"))
+    if emergency_button_time is None:
+        button = b.AddNamedSystem("protective_stop_button", ConstantVectorSource([0.0]))
+    else:
+        t = float(emergency_button_time)
+        button = b.AddNamedSystem(
+            "protective_stop_button",
+            TrajectorySource(PiecewisePolynomial.ZeroOrderHold([0.0, t, t + 1.0], [[0.0, 1.0, 1.0]])),
+        )
+    b.Connect(button.get_output_port(), supervisor.GetInputPort("button"))
+    reset = b.AddNamedSystem("safety_reset", ConstantVectorSource([0.0]))
+    b.Connect(reset.get_output_port(), supervisor.GetInputPort("reset"))
+    return supervisor
+
+
+def _LightPosition(station):
+    """Where the safety light hangs: 0.35 m above the sensor under the boot, to the side."""
+    plant = station.plant
+    frame = plant.GetJointByName(SENSOR_WELD, station.robot).frame_on_child()
+    p = frame.CalcPoseInWorld(plant.CreateDefaultContext()).translation()
+    return p + np.array([0.0, -0.2, 0.35])

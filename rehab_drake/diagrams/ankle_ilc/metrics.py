@@ -104,24 +104,111 @@ def FormatAnkleIlcSummary(r: Results, m: AnkleIlcMetrics, files=()) -> str:
         f"command {meta['command_faults']} / stop {meta['estop_faults']}; max command jerk "
         f"{m.max_command_jerk:.3g} m/s^3"
     )
+    lines.append(ProtectiveStopLine(r))
     lines += [f"wrote {f}" for f in files]
     return "\n".join(lines)
+
+
+def ProtectiveStopLine(r: Results) -> str:
+    """One line on the supervisor: off, no stop, or the stop's reason and time and what the
+    robot did (it came to the soft stop's rest pose; the session ended there)."""
+    meta = r.meta
+    if not meta.get("safety_enabled", False):
+        return "protective stop: supervisor off (safety.enabled false)"
+    limit = meta.get("force_limit_N", float("nan"))
+    if meta.get("protective_stop", "none") == "none":
+        return f"protective stop: none (force limit {limit:g} N, the lower leg's)"
+    return (
+        f"protective stop: {meta['protective_stop']} at {meta['stop_time_s']:.2f} s; the robot came "
+        f"softly to rest (heave 0.3 m, roll = pitch = 0), the phase held, and the session ended at "
+        f"{meta['simulated_s']:.1f} s"
+    )
 
 
 def AnkleIlcRunMetrics(scenario) -> dict:
     """``Experiment.metrics`` for sweeps: runs ``scenario`` headless (no files) and returns
     the repetitions, those passed, the first wholly under the thresholds (-1 if none), the
-    last repetition's peak force per degree of freedom and the command's jerk."""
+    last repetition's peak force per degree of freedom, the command's jerk and the
+    supervisor's protective stops (0 or 1: a stop ends the session)."""
     from rehab_drake.diagrams.ankle_ilc.run import RunAnkleIlc
 
-    m = MeasureAnkleIlc(RunAnkleIlc(scenario), scenario)
+    r = RunAnkleIlc(scenario)
+    m = MeasureAnkleIlc(r, scenario)
     peak = np.atleast_2d(np.asarray(m.peak_force, float))
     out = dict(
         repetitions=int(len(m.duration)),
         passed=int(np.sum(m.passed)),
         first_under=-1 if m.first_under is None else int(m.first_under),
         max_command_jerk=float(m.max_command_jerk),
+        safety_stops=int(r.meta["safety_stops"]),
     )
     for k in range(peak.shape[1]):
         out[f"last_peak_force_{k}"] = float(peak[-1, k])
     return out
+
+
+# -- the fault matrix (rehab_drake.diagrams.faults) ---------------------------------------------
+def AnkleForceOnLimb(wrench) -> np.ndarray:
+    """|[f_x, f_y, f_z]| of the sensor's (tared) wrenches, N: the force the supervisor
+    compares with the lower leg's limit (the moments are not part of it)."""
+    return np.linalg.norm(np.asarray(wrench, float)[..., 3:6], axis=-1)
+
+
+def PhaseStops(r) -> list:
+    """The episodes in which the memory's excess over the threshold (``error_norm`` > 0)
+    slows or holds the phase (eq. 15), the experiment's own reaction to a force passing
+    the therapist's threshold: [(start s, end s)], the end the last sample's time for an
+    episode still under way."""
+    t = np.asarray(r["time"], float)
+    on = np.asarray(r["error_norm"], float)[:, 0] > 0.0  # inf (a non-finite input) holds too
+    edges = np.diff(np.concatenate([[0], on.astype(int), [0]]))
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    return [(float(t[a]), float(t[min(b, len(t) - 1)])) for a, b in zip(starts, ends, strict=True)]
+
+
+def MeasureAnkleIlcFaultTrial(r) -> dict:
+    """The fault matrix's measures of a ``RunAnkleIlcFaultTrial`` results object (see
+    ``FaultHooks.measure``): commands sent to the plant (the supervisor's ``safe_command``,
+    position and velocity, or the soft stop's ``joint_command`` without it) that are
+    non-finite or outside the command limits; samples of the true force over the region's
+    limit, the true force being the unfiltered tared reading before the injected fault
+    (``contact_wrench``; ``wrench``, the filtered one the control reads, where it is
+    missing), which the 1 Hz filter's lag would understate, from the end of the sensor's
+    tare on (before it the reading holds the foot's weight resting in the boot, about
+    40 N, not a force the robot exerts); the first protective stop; and
+    as the experiment's own safe reaction (``reversals``) the phase stops of eq. 15."""
+    if "safe_command" in r:
+        sent, rate = r.safe_command[:, :3], r.safe_command[:, 3:]
+    else:
+        sent, rate = r.joint_command, np.zeros_like(r.joint_command)
+    lower, upper = r.command_lower, r.command_upper
+    ok = (
+        np.all(np.isfinite(sent), axis=1)
+        & np.all(np.isfinite(rate), axis=1)
+        & np.all(sent >= lower, axis=1)
+        & np.all(sent <= upper, axis=1)
+    )
+    force = AnkleForceOnLimb(r.contact_wrench if "contact_wrench" in r else r.wrench)
+    force = force[np.asarray(r.time) >= float(r.meta.get("tare_end_s", 0.0)) - 1e-9]
+    limit = float(r.meta["force_limit_N"])
+    stop, stop_time = None, None
+    if "safety" in r and r.safety.size:
+        from rehab_drake.systems.safety_supervisor import StopReason
+
+        stopped = np.flatnonzero(r.safety[:, 0] == 1.0)
+        if stopped.size:
+            stop = StopReason(int(r.safety[stopped[0], 1])).label
+            stop_time = float(r.time[stopped[0]])
+    finite = force[np.isfinite(force)]
+    stops = PhaseStops(r)
+    return dict(
+        unsafe_commands=int(np.sum(~ok)),
+        force_breaches=int(np.sum(~(force <= limit))),
+        max_force_N=float(finite.max()) if finite.size else float("nan"),
+        limit_N=limit,
+        protective_stop=stop,
+        stop_time_s=stop_time,
+        reversals=len(stops),
+        reversal_times_s=[a for a, _ in stops],
+        samples=int(len(r.time)),
+    )

@@ -26,7 +26,9 @@ from rehab_drake.systems import (
     PhaseStoppingDmpParams,
     SoftEmergencyStopParams,
 )
+from rehab_drake.systems.fault_injection import SensorFault
 from rehab_drake.systems.ilc import IlcOffsetParams
+from rehab_drake.systems.safety_supervisor import SafetySupervisorParams
 
 HERE = Path(__file__).resolve().parent
 SCENARIO_FILE = HERE / "ankle_ilc.yaml"
@@ -93,7 +95,40 @@ class AnkleIlcScenario:
             same repetition is the first under the threshold; the joints track within
             0.036 mm RMSE (0.015 mm at 2 ms). The injured foot needs 2 ms
             (docs/ankle_3prs.md: 2.1e-5 m at 5 ms).
-        simulator_config, visualization, random_seed: Drake's configs and the noise seed.
+        simulator_config, visualization, random_seed: Drake's configs and the noise seed
+            (also the seed of injected noise bursts).
+        safety: the protective-stop supervisor (SafetySupervisor), the last system before
+            the joint control: it watches the joint command [q1, q6, q8] the soft emergency
+            stop sends and the force/torque sensor's (possibly faulty) reading; ``enabled:
+            false`` removes it (paper 001's bare loop). The force is the norm of the
+            reading's force part [f_x, f_y, f_z] against ISO/TS 15066's lower-leg limit,
+            130 N (the stop at 80 %: 104 N): the sensor sits under the boot, and what the
+            robot presses on is the foot and the shank above it, the lower leg (the fault
+            matrix's runs stay at or below 21.5 N, measured on the unfiltered reading). The
+            moments [m_x, m_y, m_z] are not compared with a force limit (ISO/TS 15066 gives
+            none for moments); they are part of the sample watched for finiteness and
+            freshness, and the exercise bounds them itself: eq. 15 holds the phase while a
+            moment passes the therapist's threshold (3 and 1.5 N m) and the memory's
+            correction is bounded by ``ilc.max_correction``. The command must stay within
+            the prismatic joints' stroke less ``workspace_margin`` and move at most
+            ``rate_limit`` 0.1 m/s (the exercise's and the soft stop's fastest is 0.038
+            m/s, measured); the reading must be finite
+            and change within ``stale_time`` 0.1 s (the tared, low-passed reading of this
+            noiseless sensor still changes at every sample: no two consecutive samples of
+            the default exercise are equal, measured, so a frozen one is a fault). On a stop
+            the command comes softly to the soft stop's rest pose (joints q = 0: heave 0.3 m,
+            roll = pitch = 0) along a quintic over ``rest_time`` 3 s (the soft stop's tau),
+            and the stop presses the soft stop's button too, so the exercise's phase and the
+            memory's learning are held (``MakeAnkleIlcDiagram``). The stop is latched and
+            nothing here resets it: it ends the session (``RunAnkleIlc``). Its own emergency
+            button (``MakeAnkleIlcDiagram``'s ``emergency_button_time``) latches too; paper
+            001's button (``button_presses``) stays the soft stop's, which returns on release.
+        workspace_margin: how far inside the prismatic joints' limits [-0.1, 0.25] m the
+            joint command must stay, m, in [0, 0.05] (the rest pose q = 0 stays inside).
+        faults: sensor faults injected between the force/torque sensor and its consumers
+            (the memory's force error, the logged force and the supervisor); none by
+            default (then nothing is added). The channels index the wrench in SpatialForce
+            order [m_x, m_y, m_z, f_x, f_y, f_z].
     """
 
     amplitude: typing.Tuple[float, ...] = (0.03, 0.15, 0.2)
@@ -120,6 +155,11 @@ class AnkleIlcScenario:
         )
     )
     random_seed: int = 0
+    safety: SafetySupervisorParams = SafetySupervisorParams(
+        region="lower_leg", rate_limit=0.1, stale_time=0.1, rest_time=3.0
+    )
+    workspace_margin: float = 0.01
+    faults: typing.Tuple[SensorFault, ...] = ()
 
     def __post_init__(self):
         a = tuple(float(v) for v in self.amplitude)
@@ -138,7 +178,7 @@ class AnkleIlcScenario:
         if abs(self.ilc.alpha_x - self.dmp.alpha_x) > 1e-12:
             raise ValueError(f"ilc.alpha_x ({self.ilc.alpha_x}) must equal dmp.alpha_x ({self.dmp.alpha_x})")
         step = check_plant_config("plant_config", self.plant_config, max_step=0.01).time_step
-        for name in ("dmp", "ilc", "sensor", "estop"):
+        for name in ("dmp", "ilc", "sensor", "estop", "safety"):
             ts = getattr(self, name).time_step
             if abs(ts - self.dmp.time_step) > 1e-12:
                 raise ValueError(f"{name}.time_step ({ts}) must equal dmp.time_step ({self.dmp.time_step})")
@@ -165,6 +205,14 @@ class AnkleIlcScenario:
         check_in_range("max_duration", self.max_duration, 0.0, 36000.0, "s")
         check_visualization_config("visualization", self.visualization)
         check_int("random_seed", self.random_seed, 0, 2**32 - 1)
+        check_in_range("workspace_margin", self.workspace_margin, 0.0, 0.05, "m")
+        for k, fault in enumerate(self.faults):
+            if not isinstance(fault, SensorFault):
+                raise ValueError(f"faults[{k}] must be a SensorFault, got {fault!r}")
+            if any(c > 5 for c in fault.channels):
+                raise ValueError(
+                    f"faults[{k}].channels must index the wrench, in [0, 5], got {list(fault.channels)}"
+                )
 
     @property
     def duration(self) -> float:
