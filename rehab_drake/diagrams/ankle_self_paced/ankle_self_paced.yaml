@@ -91,3 +91,23 @@ simulator_config:
   target_realtime_rate: 0.0
   publish_every_time_step: false
 random_seed: 0
+visualization:             # Drake's VisualizationConfig: stage 3's recording
+  publish_period: 0.03333333333333333   # s: 30 frames per second
+  publish_proximity: false
+  publish_contacts: false
+  publish_inertia: false
+# the protective stop (SafetySupervisor) between the RDMP's joint command and the joint
+# control: the force on the foot [Fx, Fy, Fz] against ISO/TS 15066's lower-leg limit
+# (130 N), the stop at 80 % of it; on a stop the platform comes to its rest pose in 2 s
+safety:
+  enabled: true
+  region: lower_leg
+  force_limit: null        # N: null takes the region's limit
+  stop_fraction: 0.8
+  rate_limit: 0.1          # m/s per slider (the exercise's fastest: 0.015 m/s)
+  stale_time: 0.1          # s
+  sensor_range: null       # no saturation check (the sensor's range is not modelled)
+  rest_time: 2.0           # s
+  time_step: 0.01
+workspace_margin: 0.01     # m inside the prismatic joints' limits
+faults: []                 # sensor faults (SensorFault: type, onset, duration, magnitude, channels)

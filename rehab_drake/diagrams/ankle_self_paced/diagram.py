@@ -1,7 +1,12 @@
 """Paper 000's self-paced gate on the 3-PRS, built only from the package's systems:
 
-plant (robot + foot) -> ForceTorqueSensor -> dorsiflexion moment (MatrixGain)
-    -> GmrZScoreGate -> ReversibleDmp (joint space) -> joint control -> plant
+plant (robot + foot) -> ForceTorqueSensor [-> SensorFaultInjector] -> dorsiflexion moment
+    (MatrixGain) -> GmrZScoreGate -> ReversibleDmp (joint space) [-> SafetySupervisor]
+    -> joint control -> plant
+
+The supervisor (``scenario.safety``, on by default) watches the sensor's (possibly faulty)
+wrench and the RDMP's joint command; the injector (``scenario.faults``, none by default) is
+added only when faults are listed.
 """
 
 import copy
@@ -10,7 +15,7 @@ import typing
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, MatrixGain, VectorLogSink
+from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, MatrixGain, VectorLogSink
 
 from rehab_drake.diagrams.ankle_self_paced.scenario import AnkleSelfPacedScenario
 from rehab_drake.diagrams.stations import AddAnkle3PrsStation
@@ -18,20 +23,30 @@ from rehab_drake.learning import fit_rdmp
 from rehab_drake.models.ankle_3prs.exercises import RepetitionPoses
 from rehab_drake.models.ankle_3prs.kinematics import Ankle3PrsKinematics
 from rehab_drake.systems import AddAnkle3PrsJointControl, GmrZScoreGate, ReversibleDmp
+from rehab_drake.systems.fault_injection import AddSensorFaults
+from rehab_drake.systems.safety_supervisor import SafetyStatusDisplay, SafetySupervisor
 
 #: The patient's dorsiflexion moment (N m) from the sensor's wrench on the robot (SpatialForce
 #: order, the boot's frame): minus tau_x, the moment about the foot's medio-lateral axis, the
 #: roll gamma's (as ``ankle_ilc``'s per-degree-of-freedom force).
 MOMENT_FROM_WRENCH = -np.array([[1.0, 0, 0, 0, 0, 0]])
 
+#: The 3-PRS's rest pose [heave z m, pitch beta rad, roll gamma rad]: the one paper 001's soft
+#: emergency stop goes to (heave 0.3 m, roll = pitch = 0; the robot's home pose, where this
+#: exercise starts and ends).
+REST_POSE = (0.3, 0.0, 0.0)
+
 
 @dc.dataclass
 class AnkleSelfPacedDiagram:
+    """What ``MakeAnkleSelfPacedDiagram`` built: the diagram, its parts and its loggers."""
+
     diagram: object
     station: object
     dmp: ReversibleDmp
     gate: typing.Optional[GmrZScoreGate]
     loggers: dict
+    supervisor: typing.Optional[SafetySupervisor] = None
 
 
 def FitAnkleRdmp(scenario: AnkleSelfPacedScenario):
@@ -43,20 +58,51 @@ def FitAnkleRdmp(scenario: AnkleSelfPacedScenario):
 
 
 def MakeAnkleSelfPacedDiagram(
-    scenario: AnkleSelfPacedScenario, rdmp_model, gmr=None, injured: bool = False, foot=None
+    scenario: AnkleSelfPacedScenario,
+    rdmp_model,
+    gmr=None,
+    injured: bool = False,
+    foot=None,
+    meshcat=None,
+    emergency_button_time: typing.Optional[float] = None,
+    log_safety: bool = False,
 ) -> AnkleSelfPacedDiagram:
     """One stage's diagram: with ``gmr`` the gate closes the loop (stage 3), without it nu = 1
-    (stage 1). ``foot`` overrides the scenario's (a demonstration's moment scale)."""
+    (stage 1). ``foot`` overrides the scenario's (a demonstration's moment scale).
+
+    Args:
+        meshcat: a Meshcat to draw the robot, the foot and the seated patient in, with the
+            supervisor's state as a light above the boot (green; red on a stop, named after
+            its reason).
+        emergency_button_time: when the supervisor's emergency button is pressed (and held),
+            s; None: never.
+        log_safety: log, besides the phase, moment, nu and z, the sensor's true wrench
+            (``wrench``), the RDMP's joint command (``q_ref``), the supervisor's ``status``
+            (``safety``) and the command it sends (``safe_command``, [q; q_dot]), and with
+            faults the wrench as its consumers got it (``sensed_wrench``).
+    """
     scenario = copy.deepcopy(scenario)
     foot = dc.replace(scenario.foot if foot is None else foot, injured=injured)
     b = DiagramBuilder()
     station = AddAnkle3PrsStation(b, scenario.plant_config, foot, sensor_params=scenario.sensor)
     dmp = b.AddNamedSystem("rdmp", ReversibleDmp(rdmp_model, scenario.rdmp))
-    AddAnkle3PrsJointControl(
-        b, station, dmp.GetOutputPort("position"), dmp.GetOutputPort("velocity"), scenario.joint_control
+    # the sensor's reading as its consumers get it: with the scenario's faults, if any
+    sensed = AddSensorFaults(
+        b, station.ports["wrench"], scenario.faults, scenario.sensor.time_step, scenario.random_seed
     )
+    position, velocity = dmp.GetOutputPort("position"), dmp.GetOutputPort("velocity")
+    supervisor = None
+    if scenario.safety.enabled:
+        supervisor = _AddSupervisor(b, scenario, station, sensed, position, velocity, emergency_button_time)
+        n = position.size()
+        split = b.AddNamedSystem("safe_command_split", Demultiplexer([n, n]))
+        b.Connect(supervisor.GetOutputPort("safe_command"), split.get_input_port())
+        position, velocity = split.get_output_port(0), split.get_output_port(1)
+    elif emergency_button_time is not None:
+        raise ValueError("emergency_button_time needs the supervisor (safety.enabled)")
+    AddAnkle3PrsJointControl(b, station, position, velocity, scenario.joint_control)
     moment = b.AddNamedSystem("dorsiflexion_moment", MatrixGain(MOMENT_FROM_WRENCH))
-    b.Connect(station.ports["wrench"], moment.get_input_port())
+    b.Connect(sensed, moment.get_input_port())
     gate = None
     if gmr is not None:
         gate = b.AddNamedSystem("gate", GmrZScoreGate(gmr, scenario.gate))
@@ -69,8 +115,103 @@ def MakeAnkleSelfPacedDiagram(
     ports = {"phase": dmp.GetOutputPort("phase"), "force": moment.get_output_port(), "nu": nu}
     if gate is not None:
         ports["z"] = gate.GetOutputPort("z_score")
+    if log_safety:
+        ports["wrench"] = station.ports["wrench"]
+        ports["q_ref"] = dmp.GetOutputPort("position")
+        if supervisor is not None:
+            ports["safety"] = supervisor.GetOutputPort("status")
+            ports["safe_command"] = supervisor.GetOutputPort("safe_command")
+        if scenario.faults:
+            ports["sensed_wrench"] = sensed
     loggers = {}
     for name, port in ports.items():
         loggers[name] = b.AddNamedSystem(f"log_{name}", VectorLogSink(port.size(), scenario.rdmp.time_step))
         b.Connect(port, loggers[name].get_input_port())
-    return AnkleSelfPacedDiagram(b.Build(), station, dmp, gate, loggers)
+    if meshcat is not None:
+        from rehab_drake.common.visualization import ApplyVisualization
+
+        ApplyVisualization(
+            b, meshcat, scenario.visualization, station.plant, station.scene_graph, station.drawings
+        )
+        if supervisor is not None:
+            display = b.AddNamedSystem(
+                "safety_display",
+                SafetyStatusDisplay(
+                    meshcat,
+                    supervisor.status_size,
+                    _LightPosition(station),
+                    scenario.visualization.publish_period,
+                    radius=0.025,
+                ),
+            )
+            b.Connect(supervisor.GetOutputPort("status"), display.get_input_port())
+        station.FrameCamera(meshcat)
+    return AnkleSelfPacedDiagram(b.Build(), station, dmp, gate, loggers, supervisor)
+
+
+def AnkleCommandLimits(scenario: AnkleSelfPacedScenario, station):
+    """(lower, upper): the prismatic joints' limits (actuator order, legs 1-3) less the
+    scenario's ``workspace_margin``, m: where the supervisor lets the joint command go."""
+    plant = station.plant
+    joints = [plant.get_joint_actuator(i).joint() for i in plant.GetJointActuatorIndices(station.robot)]
+    lower = np.array([j.position_lower_limits()[0] for j in joints]) + scenario.workspace_margin
+    upper = np.array([j.position_upper_limits()[0] for j in joints]) - scenario.workspace_margin
+    return lower, upper
+
+
+def AnkleRestCommand() -> np.ndarray:
+    """The rest pose ``REST_POSE`` in joint space (q1, q6, q8 through
+    ``Ankle3PrsKinematics.inverse``; the home pose, q = 0), m."""
+    return Ankle3PrsKinematics().inverse(np.array([REST_POSE]))[0]
+
+
+def _AddSupervisor(b, scenario, station, sensed, position, velocity, emergency_button_time):
+    """The SafetySupervisor on the RDMP's joint command, watching the sensed wrench (its force
+    part's norm against the region's limit, the whole sample's finiteness and freshness), and
+    coming to the rest pose on a stop."""
+    from pydrake.systems.primitives import TrajectorySource
+    from pydrake.trajectories import PiecewisePolynomial
+
+    params = scenario.safety
+    if not any(scenario.sensor.noise_std):
+        params = dc.replace(params, stale_time=None)  # a noiseless reading may stand still
+    lower, upper = AnkleCommandLimits(scenario, station)
+    rest = AnkleRestCommand()
+    supervisor = b.AddNamedSystem(
+        "safety_supervisor",
+        SafetySupervisor(
+            params,
+            lower,
+            upper,
+            force_size=6,
+            sample_size=6,
+            force_indices=(3, 4, 5),
+            with_velocity=True,
+            rest=rest,
+            initial_command=rest,
+        ),
+    )
+    b.Connect(sensed, supervisor.GetInputPort("force"))
+    b.Connect(sensed, supervisor.GetInputPort("sample"))
+    b.Connect(position, supervisor.GetInputPort("command"))
+    b.Connect(velocity, supervisor.GetInputPort("command_velocity"))
+    if emergency_button_time is None:
+        button = b.AddNamedSystem("emergency_button", ConstantVectorSource([0.0]))
+    else:
+        t = float(emergency_button_time)
+        button = b.AddNamedSystem(
+            "emergency_button",
+            TrajectorySource(PiecewisePolynomial.ZeroOrderHold([0.0, t, t + 1.0], [[0.0, 1.0, 1.0]])),
+        )
+    b.Connect(button.get_output_port(), supervisor.GetInputPort("button"))
+    reset = b.AddNamedSystem("safety_reset", ConstantVectorSource([0.0]))
+    b.Connect(reset.get_output_port(), supervisor.GetInputPort("reset"))
+    return supervisor
+
+
+def _LightPosition(station):
+    """Where the safety light hangs: beside the boot, on the side away from the chair, in
+    the camera's view."""
+    plant = station.plant
+    frame = plant.GetFrameByName("ft_sensor", station.robot)
+    return frame.CalcPoseInWorld(plant.CreateDefaultContext()).translation() + np.array([0.0, 0.3, 0.4])

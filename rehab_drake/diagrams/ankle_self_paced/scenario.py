@@ -7,11 +7,19 @@ from pathlib import Path
 
 from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import SimulatorConfig
+from pydrake.visualization import VisualizationConfig
 
 from rehab_drake.common.config import LoadConfig
-from rehab_drake.common.validation import check_in_range, check_int, check_plant_config
+from rehab_drake.common.validation import (
+    check_in_range,
+    check_int,
+    check_plant_config,
+    check_visualization_config,
+)
 from rehab_drake.limbs.foot import FootParams
 from rehab_drake.systems import Ankle3PrsJointControlParams, ForceTorqueSensorParams, GateParams, RdmpParams
+from rehab_drake.systems.fault_injection import SensorFault
+from rehab_drake.systems.safety_supervisor import SafetySupervisorParams
 
 SCENARIO_FILE = Path(__file__).resolve().parent / "ankle_self_paced.yaml"
 
@@ -41,6 +49,41 @@ class AnkleSelfPacedScenario:
         stage3_duration: length of the impaired run, s.
         plant_config, simulator_config, random_seed: Drake's configs and the seed (trial k
             draws its noise and its moment scale from random_seed + k).
+        visualization: the meshcat recording of stage 3 (Drake's VisualizationConfig): the
+            illustration geometry only, 30 frames per second (``publish_period``).
+        safety: the protective-stop supervisor (SafetySupervisor) between the RDMP's joint
+            command and the joint control, in every stage; ``enabled: false`` removes it
+            (the bare loop). The force is the tared sensor's force part [Fx, Fy, Fz] (its
+            norm) against ISO/TS 15066's limit for the lower leg, 130 N (the stop at 80 %:
+            104 N): the boot holds the foot and the shank, and the standard lists no region
+            for the foot itself. The moments are the gate's signal (the dorsiflexion moment
+            -Mx), a load on the ankle joint rather than a contact force, so they are not
+            compared with the force limit: as a force they would need a lever arm, and with
+            the forefoot's (about 0.15 m) the healthy exercise's 17.3 N m would read 115 N, above
+            the stop, for a load every healthy demonstration bears. They enter the sample's
+            checks (every entry finite, some entry changing within ``stale_time`` 0.1 s: the
+            sensor's noise always changes one; with no noise the check is off); a moment the
+            gate cannot see lets the exercise go on until the force part reaches the stop
+            (``AnkleSensorFault``'s saturation; ``sensor_range`` stays off, as the sensor's
+            range is not modelled and one value cannot serve both N and N m). The command
+            (the three sliders, m) must lie within the joints' limits less
+            ``workspace_margin`` and move at most ``rate_limit`` 0.1 m/s (the exercise's
+            fastest: 0.015 m/s). On a stop the
+            platform comes softly to the rest pose of paper 001's soft stop (heave 0.3 m,
+            roll = pitch = 0: q = 0, ``REST_POSE``) along a quintic over ``rest_time`` 2 s
+            (paper 001's stop settles in about that). The choice of a rest over a hold: the
+            exercise starts from that pose and the gate's own reaction turns back toward it,
+            so the rest moves along poses already reached and unloads the injured ankle,
+            where a hold would keep it stretched until a reset; from the farthest pose
+            (0.3 rad, q1 = -0.038 m) the rest's peak speed is 0.036 m/s, within the rate
+            limit. Measured in the default run: the force part stays below 24 N in the
+            healthy demonstrations (the foot turned to 0.3 rad) and 6 N in stage 3; no stop.
+        workspace_margin: how far inside the prismatic joints' limits (-0.1 m, 0.25 m) the
+            command must stay, m, in [0, 0.1].
+        faults: sensor faults injected between the force/torque sensor and its consumers
+            (the gate's dorsiflexion moment and the supervisor), in every stage; none by
+            default (then nothing is added). The channels index the wrench [Mx, My, Mz, Fx,
+            Fy, Fz] (N m, N).
     """
 
     amplitude: typing.Tuple[float, ...] = (0.0, 0.0, 0.3)
@@ -66,6 +109,16 @@ class AnkleSelfPacedScenario:
     )
     simulator_config: SimulatorConfig = dc.field(default_factory=SimulatorConfig)
     random_seed: int = 0
+    visualization: VisualizationConfig = dc.field(
+        default_factory=lambda: VisualizationConfig(
+            publish_period=1 / 30, publish_proximity=False, publish_contacts=False, publish_inertia=False
+        )
+    )
+    safety: SafetySupervisorParams = SafetySupervisorParams(
+        region="lower_leg", rate_limit=0.1, stale_time=0.1, rest_time=2.0
+    )
+    workspace_margin: float = 0.01
+    faults: typing.Tuple[SensorFault, ...] = ()
 
     def __post_init__(self):
         a = tuple(float(v) for v in self.amplitude)
@@ -81,10 +134,22 @@ class AnkleSelfPacedScenario:
         check_in_range("moment_spread", self.moment_spread, 0.0, 0.5)
         check_in_range("stage3_duration", self.stage3_duration, 0.0, 3600.0, "s", lo_open=True)
         check_plant_config("plant_config", self.plant_config, max_step=0.01)
-        for name in ("gate", "sensor"):
+        for name in ("gate", "sensor", "safety"):
             if abs(getattr(self, name).time_step - self.rdmp.time_step) > 1e-12:
                 raise ValueError(f"{name}.time_step must equal rdmp.time_step ({self.rdmp.time_step})")
         check_int("random_seed", self.random_seed, 0, 2**32 - 1)
+        check_visualization_config("visualization", self.visualization)
+        check_in_range("workspace_margin", self.workspace_margin, 0.0, 0.1, "m")
+        for k, fault in enumerate(self.faults):
+            if any(c > 5 for c in fault.channels):
+                raise ValueError(
+                    f"faults[{k}].channels must index the wrench, in [0, 5], got {list(fault.channels)}"
+                )
+
+    @property
+    def record_fps(self) -> float:
+        """Frames per second of the meshcat recording (1 / visualization.publish_period)."""
+        return 1.0 / self.visualization.publish_period
 
 
 def LoadAnkleSelfPacedScenario(filename=SCENARIO_FILE, data=None) -> AnkleSelfPacedScenario:

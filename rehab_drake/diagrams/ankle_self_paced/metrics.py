@@ -1,0 +1,57 @@
+"""Measures of the self-paced gate on the 3-PRS for the fault matrix: the commands sent to
+the robot, the force on the foot against its body region's limit, the protective stop and
+the gate's reversals (``MeasureAnkleFaultTrial``)."""
+
+import numpy as np
+
+__all__ = ["AnkleForceOnFoot", "AnkleReversalTimes", "MeasureAnkleFaultTrial"]
+
+
+def AnkleForceOnFoot(wrench) -> np.ndarray:
+    """|[Fx, Fy, Fz]| of the sensor's (tared) wrenches, N: the force the supervisor compares
+    with the body region's limit (the moments are the gate's signal, not a contact force)."""
+    w = np.asarray(wrench, float)
+    return np.linalg.norm(w[..., 3:6], axis=-1)
+
+
+def AnkleReversalTimes(t, nu) -> list:
+    """The times (s) of the gate's reversals: the first sample after each downward zero
+    crossing of nu."""
+    nu = np.asarray(nu, float)
+    return [float(x) for x in np.asarray(t)[np.flatnonzero((nu[:-1] >= 0) & (nu[1:] < 0)) + 1]]
+
+
+def MeasureAnkleFaultTrial(r) -> dict:
+    """The fault matrix's measures of a ``RunAnkleFaultTrial`` results object (see
+    ``FaultHooks.measure``): commands sent to the joint control (the supervisor's
+    ``safe_command`` positions, or the RDMP's command without it) that are non-finite or
+    outside the command limits; samples of the true force on the foot (the sensor's reading
+    before the injected fault) over the region's limit; the first protective stop; the
+    gate's reversals."""
+    from rehab_drake.systems.safety_supervisor import StopReason
+
+    n = len(r.command_lower)
+    sent = r.safe_command[:, :n] if "safe_command" in r else r.q_ref
+    lower, upper = r.command_lower, r.command_upper
+    ok = np.all(np.isfinite(sent), axis=1) & np.all(sent >= lower, axis=1) & np.all(sent <= upper, axis=1)
+    force = AnkleForceOnFoot(r.wrench)
+    limit = float(r.meta["force_limit_N"])
+    stop, stop_time = None, None
+    if "safety" in r and r.safety.size:
+        stopped = np.flatnonzero(r.safety[:, 0] == 1.0)
+        if stopped.size:
+            stop = StopReason(int(r.safety[stopped[0], 1])).label
+            stop_time = float(r.time[stopped[0]])
+    finite = force[np.isfinite(force)]
+    reversals = AnkleReversalTimes(r.time, r.nu) if "nu" in r else []
+    return dict(
+        unsafe_commands=int(np.sum(~ok)),
+        force_breaches=int(np.sum(~(force <= limit))),
+        max_force_N=float(finite.max()) if finite.size else float("nan"),
+        limit_N=limit,
+        protective_stop=stop,
+        stop_time_s=stop_time,
+        reversals=len(reversals) if "nu" in r else None,
+        reversal_times_s=reversals,
+        samples=int(len(r.time)),
+    )
