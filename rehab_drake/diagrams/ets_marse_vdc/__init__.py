@@ -2,13 +2,15 @@
 decomposition control as the inner loop, and the controller comparison of its section 1.
 
     planner (eq. 22) -> [q_d; qdot_d] -> [JointAdmittance (eqs. 25-27) <- sensor wrench]
-        -> [VirtualWalls (Figs. 7-9)] -> VDC (1 ms, eqs. 1-20) -> plant (applied
-        generalized force); the user's arm (``limbs.arm_mass``) in the plant's context
+        -> [VirtualWalls (Figs. 7-9)] -> SafetySupervisor -> VDC (1 ms, eqs. 1-20) -> plant
+        (applied generalized force); the user's arm (``limbs.arm_mass``) in the plant's
+        context; sensor faults (``faults``) between the sensor and its consumers
 
 Scenarios (``VARIANTS``): ``ets_marse_vdc.yaml`` (Fig. 10, the passive square), ``_band``
 (Figs. 11-13, high and low help with the elastic band), ``_wall_mode1`` (Fig. 14),
 ``_wall_mode2`` (Fig. 15) and ``_comparison`` (VDC, PID and computed torque over simulated
-subjects whose arm masses differ by up to +-30 %).
+subjects whose arm masses differ by up to +-30 %). ``rehab-drake faults ets-marse-vdc``
+runs the fault matrix on a short wall test (``EtsFaultHooks``).
 """
 
 from rehab_drake.diagrams.ets_marse_vdc.diagram import (
@@ -28,6 +30,7 @@ from rehab_drake.diagrams.ets_marse_vdc.metrics import (
 )
 from rehab_drake.diagrams.ets_marse_vdc.run import (
     ComparisonSubjects,
+    EtsFaultHooks,
     RunEtsMarseVdc,
     RunEtsMarseVdcOnce,
     RunEtsMarseVdcToFiles,
@@ -56,6 +59,7 @@ __all__ = [
     "BandConfig",
     "ComparisonParams",
     "ComparisonSubjects",
+    "EtsFaultHooks",
     "EtsMarseVdcDiagram",
     "EtsMarseVdcMetrics",
     "EtsMarseVdcRunMetrics",
@@ -85,4 +89,5 @@ EXPERIMENT = Experiment(
     loader=LoadEtsMarseVdcScenario,
     main=RunEtsMarseVdcToFiles,
     metrics=EtsMarseVdcRunMetrics,
+    faults=EtsFaultHooks(),
 )

@@ -11,17 +11,24 @@
         generalized force), or the PID (the plant's PD + JointPidIntegral, AddJointPid), or
         Drake's InverseDynamicsController on a control plant holding the nominal model
         (torque, clipped to the effort limits, -> the applied generalized force).
+    safety (``scenario.safety``, on by default): [q; qdot] -> SafetySupervisor -> inner loop,
+        the planner's acceleration through SupervisedAcceleration (zero while stopped); the
+        supervisor watches the user's force at the grip and the raw reading; sensor
+        [-> SensorFaultInjector (``scenario.faults``, none by default)] -> TaskWrench and
+        the supervisor.
 
-The two systems written here are glue, not algorithms: ``TaskWrench`` turns the sensor's
+The three systems written here are glue, not algorithms: ``TaskWrench`` turns the sensor's
 reading (in the sensor frame, at its origin; what the sensor and the handle exert on link_7)
 into the user's wrench at the grip centre in frame 0, the wrench JointAdmittance takes, by
 removing the weight of the sensor and handle (0.13 kg; a real sensor's payload
 compensation) and shifting and rotating it; ``UserScript`` is the user's plan in the wall
-test (where the user's intent force aims).
+test (where the user's intent force aims); ``SupervisedAcceleration`` the planner's
+feedforward acceleration as the supervised command's (zero while a stop holds the pose).
 """
 
 import copy
 import dataclasses as dc
+import typing
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
@@ -42,8 +49,10 @@ from rehab_drake.limbs.arm_mass import ArmMassParams, SetArmMass
 from rehab_drake.models import AddRobot
 from rehab_drake.models.cubic_planner import SolveJointPosition
 from rehab_drake.models.ets_marse.exercises import REST_POSTURE, MakeSquareJointTrajectory
+from rehab_drake.systems.fault_injection import AddSensorFaults
 from rehab_drake.systems.joint_admittance import JointAdmittance
 from rehab_drake.systems.joint_control import AddJointPid
+from rehab_drake.systems.safety_supervisor import SafetyStatusDisplay, SafetySupervisor
 from rehab_drake.systems.vdc import VirtualDecompositionController
 from rehab_drake.systems.virtual_wall import PHASE_FREE, VirtualWalls
 
@@ -186,6 +195,64 @@ class UserScript(LeafSystem):
         output.SetFromVector(target)
 
 
+def _Quintic(s: float) -> float:
+    """10 s^3 - 15 s^4 + 6 s^5 on [0, 1] (clipped): the supervisor's ramp shape."""
+    s = min(max(s, 0.0), 1.0)
+    return s**3 * (10.0 - 15.0 * s + 6.0 * s * s)
+
+
+class SupervisedAcceleration(LeafSystem):
+    """The planner's joint acceleration as the supervised command's: passed through while
+    the SafetySupervisor runs, zero while it holds a stop.
+
+    .. pydrake_system::
+
+        name: SupervisedAcceleration
+        input_ports:
+        - acceleration
+        - safety_status
+        output_ports:
+        - acceleration
+
+    ``safety_status`` is the supervisor's ``status`` (SafetySupervisor.STATUS_FIELDS first:
+    mode, reason, event time, ..., the ramps' clock). Running (mode 0), ``acceleration`` is
+    the input itself, the same numbers, so the supervisor costs the inner loop nothing; stopped
+    (mode 1) it is zero, the acceleration of the held pose (the supervisor holds the position
+    with zero velocity: feeding the planned acceleration forward would push the robot off the
+    hold); resuming after a reset (mode 2) it is w(t) times the input, w the supervisor's
+    quintic blend weight from the hold to the live command over ``rest_time`` (the blend's own
+    terms, of order |command - hold| / rest_time^2, are left out: they vanish at both ends).
+    Direct feedthrough of both inputs (the status is state), no state of its own.
+
+    Args:
+        size: the number of joints.
+        status_size: the supervisor's ``status_size``.
+        rest_time: the supervisor's ``params.rest_time``, s.
+    """
+
+    def __init__(self, size: int, status_size: int, rest_time: float):
+        super().__init__()
+        self._n = int(size)
+        self._rest_time = float(rest_time)
+        fields = SafetySupervisor.STATUS_FIELDS
+        self._mode, self._event, self._clock = (fields.index(k) for k in ("mode", "event_time", "clock"))
+        self._acceleration = self.DeclareVectorInputPort("acceleration", self._n)
+        self._status = self.DeclareVectorInputPort("safety_status", int(status_size))
+        self._zeros = np.zeros(self._n)
+        self.DeclareVectorOutputPort("acceleration", self._n, self._calc)
+
+    def _calc(self, context, output):
+        status = self._status.Eval(context)
+        mode = status[self._mode]
+        if mode == 0.0:
+            output.SetFromVector(self._acceleration.Eval(context))
+        elif mode == 1.0:
+            output.SetFromVector(self._zeros)
+        else:
+            w = _Quintic((status[self._clock] - status[self._event]) / self._rest_time)
+            output.SetFromVector(w * self._acceleration.Eval(context))
+
+
 @dc.dataclass
 class EtsMarseVdcDiagram:
     """What MakeEtsMarseVdcDiagram built: the diagram, its parts, the initial joint angles
@@ -202,6 +269,7 @@ class EtsMarseVdcDiagram:
     log: SignalLog
     nominal_arm: ArmMassParams
     subject_arm: ArmMassParams
+    supervisor: typing.Optional[SafetySupervisor] = None
 
     def SetSubject(self, root_context) -> None:
         """Puts the subject's arm (``subject_arm``) into the plant's context (after
@@ -268,19 +336,34 @@ def _AddInnerLoop(b, station, scenario, kind, desired, acceleration, nominal):
     return ct, clip.get_output_port()
 
 
+def EtsCommandLimits(scenario: EtsMarseVdcScenario, kinematics):
+    """(lower, upper): the joints' limits less the scenario's ``workspace_margin``, rad:
+    where the supervisor lets the joint command go."""
+    lower = np.asarray(kinematics.lower, float) + scenario.workspace_margin
+    upper = np.asarray(kinematics.upper, float) - scenario.workspace_margin
+    return lower, upper
+
+
 def MakeEtsMarseVdcDiagram(
     scenario: EtsMarseVdcScenario,
     controller: str = None,
     help: str = "high",
     arm_scale: float = None,
     meshcat=None,
+    emergency_button_time: typing.Optional[float] = None,
 ) -> EtsMarseVdcDiagram:
     """Builds one run of ``scenario`` (copied, never changed): its experiment with the inner
     loop ``controller`` (default ``scenario.controller``), the admittance ``help`` ("high" or
     "low"; band experiment) and the subject's arm at ``arm_scale`` (default
     ``scenario.arm.scale``). The comparison's runs are passive runs of each controller and
     subject. The plant's own PD is armed only for the PID (its desired-state input is
-    connected there alone)."""
+    connected there alone).
+
+    With ``scenario.safety.enabled`` (the default) the SafetySupervisor sits on the joint
+    command that enters the inner loop (``_AddSupervisor``); ``emergency_button_time`` (s)
+    presses its emergency button then (and holds it), None never. ``scenario.faults`` puts a
+    SensorFaultInjector between the sensor and its consumers (none: nothing is added). With
+    ``meshcat`` the supervisor's state is a light beside the handle (SafetyStatusDisplay)."""
     scenario = copy.deepcopy(scenario)
     kind = scenario.controller if controller is None else controller
     experiment = "passive" if scenario.experiment == "comparison" else scenario.experiment
@@ -308,9 +391,17 @@ def MakeEtsMarseVdcDiagram(
         accel = b.AddNamedSystem("planner_acceleration", TrajectorySource(plan.MakeDerivative(2)))
         ports["plan"] = source.get_output_port()
     acceleration = None
+    safety = scenario.safety.enabled
+    if emergency_button_time is not None and not safety:
+        raise ValueError("emergency_button_time needs the supervisor (safety.enabled)")
+    sensed = None
     if sensing:
+        # the sensor's reading as its consumers get it: with the scenario's faults, if any
+        sensed = AddSensorFaults(
+            b, station.ports["wrench"], scenario.faults, scenario.sensor.time_step, scenario.random_seed
+        )
         task = b.AddNamedSystem("task_wrench", TaskWrench(plant, robot))
-        b.Connect(station.ports["wrench"], task.GetInputPort("sensor_wrench"))
+        b.Connect(sensed, task.GetInputPort("sensor_wrench"))
         b.Connect(station.ports["body_poses"], task.GetInputPort("body_poses"))
         params = scenario.AdmittanceParams(help, "active" if experiment == "walls" else "assistive")
         admittance = b.AddNamedSystem("admittance", JointAdmittance(kin, params, wrench_size=6))
@@ -322,6 +413,12 @@ def MakeEtsMarseVdcDiagram(
             delta_q=admittance.GetOutputPort("delta_q"),
             admittance_torque=admittance.GetOutputPort("joint_torque"),
         )
+        if scenario.faults:
+            # the user's true wrench (before the faults), for the fault matrix's measures
+            true = b.AddNamedSystem("true_task_wrench", TaskWrench(plant, robot))
+            b.Connect(station.ports["wrench"], true.GetInputPort("sensor_wrench"))
+            b.Connect(station.ports["body_poses"], true.GetInputPort("body_poses"))
+            ports.update(sensed_wrench=sensed, true_wrench=true.get_output_port())
     if experiment == "passive":
         desired, acceleration = source.get_output_port(), accel.get_output_port()
     elif experiment == "band":
@@ -347,6 +444,20 @@ def MakeEtsMarseVdcDiagram(
             refused=walls.GetOutputPort("refused"),
             user_force=user.GetOutputPort("force"),
         )
+    supervisor = None
+    if safety:
+        force = task.get_output_port() if sensing else None
+        supervisor = _AddSupervisor(b, scenario, kin, desired, force, sensed, q0, emergency_button_time)
+        ports.update(proposed_command=desired, safety=supervisor.GetOutputPort("status"))
+        desired = supervisor.GetOutputPort("safe_command")
+        if acceleration is not None:
+            gate = b.AddNamedSystem(
+                "supervised_acceleration",
+                SupervisedAcceleration(N, supervisor.status_size, scenario.safety.rest_time),
+            )
+            b.Connect(acceleration, gate.GetInputPort("acceleration"))
+            b.Connect(supervisor.GetOutputPort("status"), gate.GetInputPort("safety_status"))
+            acceleration = gate.GetOutputPort("acceleration")
     inner, torque = _AddInnerLoop(b, station, scenario, kind, desired, acceleration, nominal)
     ports.update(command=desired, torque=torque)
     log = AddSignalLog(b, ports, scenario.log_period)
@@ -354,16 +465,89 @@ def MakeEtsMarseVdcDiagram(
         from rehab_drake.common.visualization import ApplyVisualization
 
         ApplyVisualization(b, meshcat, scenario.visualization, plant, station.scene_graph, station.drawings)
+        if supervisor is not None:
+            display = b.AddNamedSystem(
+                "safety_display",
+                SafetyStatusDisplay(
+                    meshcat,
+                    supervisor.status_size,
+                    _LightPosition(plant, robot, q0),
+                    scenario.visualization.publish_period,
+                    radius=0.02,
+                ),
+            )
+            b.Connect(supervisor.GetOutputPort("status"), display.get_input_port())
         station.FrameCamera(meshcat)
     return EtsMarseVdcDiagram(
-        b.Build(), station, inner, admittance, walls, plan, q0, log, scenario.arm, subject
+        b.Build(), station, inner, admittance, walls, plan, q0, log, scenario.arm, subject, supervisor
     )
 
 
+def _AddSupervisor(b, scenario, kin, desired, force, sensed, q0, emergency_button_time):
+    """The SafetySupervisor on the joint command [q; qdot] ``desired`` that enters the inner
+    loop, with the joints' limits less ``workspace_margin`` as its workspace; with the sensor,
+    watching the user's force at the grip (TaskWrench's force part, ``force``) and the (possibly
+    faulty) raw reading ``sensed``; without (passive, comparison) the command and the button
+    only (a zero force, no sensor checks)."""
+    from pydrake.systems.primitives import TrajectorySource
+    from pydrake.trajectories import PiecewisePolynomial
+
+    params = scenario.safety
+    if force is None:
+        params = dc.replace(params, stale_time=None, sensor_range=None)
+        zero = b.AddNamedSystem("no_sensor", ConstantVectorSource([0.0])).get_output_port()
+        force = sensed = zero
+    lower, upper = EtsCommandLimits(scenario, kin)
+    supervisor = b.AddNamedSystem(
+        "safety_supervisor",
+        SafetySupervisor(
+            params,
+            lower,
+            upper,
+            force_size=force.size(),
+            sample_size=sensed.size(),
+            force_indices=(3, 4, 5) if force.size() == 6 else (),
+            with_velocity=True,
+            initial_command=np.clip(q0, lower, upper),
+        ),
+    )
+    split = b.AddNamedSystem("command_split", Demultiplexer([N, N]))
+    b.Connect(desired, split.get_input_port())
+    b.Connect(split.get_output_port(0), supervisor.GetInputPort("command"))
+    b.Connect(split.get_output_port(1), supervisor.GetInputPort("command_velocity"))
+    b.Connect(force, supervisor.GetInputPort("force"))
+    b.Connect(sensed, supervisor.GetInputPort("sample"))
+    if emergency_button_time is None:
+        button = b.AddNamedSystem("emergency_button", ConstantVectorSource([0.0]))
+    elif emergency_button_time <= 0.0:
+        button = b.AddNamedSystem("emergency_button", ConstantVectorSource([1.0]))
+    else:
+        t = float(emergency_button_time)
+        button = b.AddNamedSystem(
+            "emergency_button",
+            TrajectorySource(PiecewisePolynomial.ZeroOrderHold([0.0, t, t + 1.0], [[0.0, 1.0, 1.0]])),
+        )
+    b.Connect(button.get_output_port(), supervisor.GetInputPort("button"))
+    reset = b.AddNamedSystem("safety_reset", ConstantVectorSource([0.0]))
+    b.Connect(reset.get_output_port(), supervisor.GetInputPort("reset"))
+    return supervisor
+
+
+def _LightPosition(plant, robot, q0):
+    """Where the safety light hangs: 15 cm above the grip centre's start (world), beside
+    the handle and clear of the arm."""
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ctx, robot, q0)
+    p_WQ = plant.GetFrameByName("handle_point", robot).CalcPoseInWorld(ctx).translation()
+    return p_WQ + np.array([0.0, 0.0, 0.15])
+
+
 __all__ = [
+    "EtsCommandLimits",
     "EtsMarseVdcDiagram",
     "MakeEtsMarseVdcDiagram",
     "NominalPlantContext",
+    "SupervisedAcceleration",
     "TaskWrench",
     "UserScript",
 ]

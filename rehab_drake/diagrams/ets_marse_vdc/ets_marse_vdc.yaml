@@ -144,3 +144,13 @@ visualization:
   enable_alpha_sliders: false
 random_seed: 0
 
+safety:                    # the protective-stop supervisor on the joint command (enabled: false: the bare loop)
+  enabled: true
+  region: hand
+  stop_fraction: 0.8
+  rate_limit: 2.0
+  stale_time: 0.05
+  rest_time: 2.0
+  time_step: 0.001
+workspace_margin: 0.02     # rad inside the joints' limits
+faults: []                 # sensor faults (SensorFault: type, onset, duration, magnitude, channels)

@@ -7,6 +7,8 @@ desired trajectory dotted, actual solid, in frame 0 (cm); forces and torques aga
 - ``fig14_wall_mode1.png`` / ``fig15_wall_mode2.png``: the handle's path and the wall (top
   view), the y force and the y position against time (mode 2 with its phases shaded).
 - ``comparison_rms.png``: RMS error per subject (arm-mass scale) and controller.
+
+A protective stop of the supervisor shows as a red dashed line in the plots against time.
 """
 
 from pathlib import Path
@@ -18,6 +20,15 @@ from rehab_drake.systems.virtual_wall import PHASE_RETURNING, PHASE_STOPPED, PHA
 
 _COLORS = {"vdc": "tab:blue", "pid": "tab:orange", "computed_torque": "tab:green"}
 _LABELS = {"vdc": "VDC", "pid": "PID", "computed_torque": "computed torque"}
+
+
+def _mark_stop(ax, r):
+    """A red dashed line at the supervisor's protective stop, if the run had one."""
+    from rehab_drake.diagrams.ets_marse_vdc.metrics import ProtectiveStop
+
+    reason, when = ProtectiveStop(r)
+    if reason is not None:
+        ax.axvline(when, color="r", ls="--", lw=1.2, label=f"protective stop: {reason}")
 
 
 def _square_figure(r, title, path, start):
@@ -40,6 +51,7 @@ def _square_figure(r, title, path, start):
     for k, name in enumerate("XYZ"):
         ax2.plot(r["time"], 1000 * (r["p"][:, k] - r["p_plan"][:, k]), lw=1, label=f"{name} actual - desired")
     ax2.plot(r["time"], e, "k-", lw=1.5, label="|error|")
+    _mark_stop(ax2, r)
     ax2.set_xlabel("time (s)")
     ax2.set_ylabel("Cartesian error (mm)")
     ax2.grid(True, alpha=0.3)
@@ -116,6 +128,7 @@ def _wall_figure(r, scenario, metrics, path):
             bottom.fill_between(
                 t, 0, 1, where=on, color=color, alpha=0.3, transform=bottom.get_xaxis_transform(), label=label
             )
+    _mark_stop(bottom, r)
     lines = bottom.get_legend_handles_labels()
     more = right.get_legend_handles_labels()
     bottom.legend(lines[0] + more[0], lines[1] + more[1], fontsize=8, loc="upper right")

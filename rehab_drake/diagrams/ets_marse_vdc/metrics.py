@@ -11,6 +11,9 @@
   force during them.
 - Comparison: the RMS Cartesian error of each controller and subject, its mean, standard
   deviation and range per controller, and the spreads' ratios to VDC's.
+- The supervisor: the protective stops (``protective_stops``; the summary names each one's
+  reason and time) and, for the fault matrix (``MeasureEtsFaultTrial``), the commands sent,
+  the user's true force at the grip and the wall hits.
 """
 
 import dataclasses as dc
@@ -108,7 +111,7 @@ def MeasureEtsMarseVdc(runs: dict, scenario: EtsMarseVdcScenario) -> EtsMarseVdc
             v["reset_error"] = (
                 float(np.linalg.norm(waiting[-1] - r["reset_point"])) if len(waiting) else float("nan")
             )
-    else:
+    elif scenario.experiment == "comparison":
         for name, r in runs.items():
             kind, subject = name.rsplit("_", 1)
             rms, peak = TrackingError(r)
@@ -122,6 +125,8 @@ def MeasureEtsMarseVdc(runs: dict, scenario: EtsMarseVdcScenario) -> EtsMarseVdc
             for kind in scenario.comparison.controllers:
                 if kind != "vdc" and v["vdc_std"] > 0:
                     v[f"{kind}_std_over_vdc"] = v[f"{kind}_std"] / v["vdc_std"]
+    if any(r.meta.get("safety_enabled") for r in runs.values()):
+        v["protective_stops"] = float(sum(int(r.meta.get("safety_stops", 0)) for r in runs.values()))
     return m
 
 
@@ -142,8 +147,29 @@ def FormatEtsMarseVdcSummary(runs, metrics: EtsMarseVdcMetrics, scenario, files=
         lines.append(f"  {name}: {1e3 * value:.4g} mm" if length else f"  {name}: {value:.4g}")
     if metrics.table:
         lines.append(FormatComparisonTable(metrics))
+    lines += FormatEtsStops(runs)
     lines += [f"  wrote {f}" for f in files]
     return "\n".join(lines)
+
+
+def FormatEtsStops(runs: dict) -> list:
+    """One summary line per run on the supervisor: off, no stop, or its reason and time."""
+    lines = []
+    for name, r in runs.items():
+        label = "" if len(runs) == 1 else f" ({name})"
+        if not r.meta.get("safety_enabled", False):
+            if "safety_enabled" in r.meta:
+                lines.append(f"  protective stop{label}: supervisor off (safety.enabled: false)")
+            continue
+        reason, when = ProtectiveStop(r)
+        limit = f"limit {r.meta['force_limit_N']:g} N"
+        if reason is None:
+            lines.append(f"  protective stop{label} (supervisor, {limit}): none")
+        else:
+            lines.append(
+                f"  protective stop{label} (supervisor, {limit}): {reason} at {when:.3f} s, the robot held"
+            )
+    return lines
 
 
 def EtsMarseVdcRunMetrics(scenario: EtsMarseVdcScenario) -> dict:
@@ -152,3 +178,71 @@ def EtsMarseVdcRunMetrics(scenario: EtsMarseVdcScenario) -> dict:
     from rehab_drake.diagrams.ets_marse_vdc.run import RunEtsMarseVdc
 
     return {k: float(v) for k, v in MeasureEtsMarseVdc(RunEtsMarseVdc(scenario), scenario).values.items()}
+
+
+# -- the protective stop and the fault matrix ---------------------------------------------------
+def WallHitTimes(r) -> list:
+    """The times (s) the walls began refusing the command (``refused`` rising): the hits."""
+    if "refused" not in r:
+        return []
+    refused = np.asarray(r["refused"], float) > 0.5
+    starts = np.flatnonzero(refused[1:] & ~refused[:-1]) + 1
+    if refused.size and refused[0]:
+        starts = np.concatenate([[0], starts])
+    return [float(r["time"][k]) for k in starts]
+
+
+def ProtectiveStop(r):
+    """(reason label, time s) of the run's first protective stop, or (None, None): from the
+    supervisor's logged ``safety`` status (mode 1 = stopped; the time is the supervisor's own
+    event time, to its period)."""
+    from rehab_drake.systems.safety_supervisor import SafetySupervisor, StopReason
+
+    if "safety" not in r or not len(r["safety"]):
+        return None, None
+    fields = SafetySupervisor.STATUS_FIELDS
+    status = np.asarray(r["safety"], float)
+    stopped = np.flatnonzero(status[:, fields.index("mode")] == 1.0)
+    if not stopped.size:
+        return None, None
+    k = stopped[0]
+    reason = StopReason(int(status[k, fields.index("reason")])).label
+    return reason, float(status[k, fields.index("event_time")])
+
+
+def GripForce(r, true: bool = True) -> np.ndarray:
+    """|f| of the user's wrench at the grip (N): the true one (``true_wrench`` when faults were
+    injected, else ``wrench``) or, with ``true`` False, the one the admittance and the
+    supervisor got."""
+    key = "true_wrench" if true and "true_wrench" in r else "wrench"
+    return np.linalg.norm(np.asarray(r[key], float)[:, 3:6], axis=1)
+
+
+def MeasureEtsFaultTrial(r) -> dict:
+    """The fault matrix's measures of a ``RunEtsFaultTrial`` results object (see
+    ``FaultHooks.measure``), over every logged control step: commands sent to the inner loop
+    (the supervisor's ``command``) that are non-finite or outside the supervisor's workspace
+    (the joints' limits less ``workspace_margin``); samples of the user's true force at the
+    grip (from the sensor's reading before the injected fault, the sensor's load taken out)
+    over the hand's limit; the first protective stop; the wall hits (the experiment's own
+    safe reaction) as ``reversals``."""
+    sent = np.asarray(r["command"], float)[:, :7]
+    lower = np.asarray(r["command_lower"], float) if "command_lower" in r else -np.inf
+    upper = np.asarray(r["command_upper"], float) if "command_upper" in r else np.inf
+    ok = np.all(np.isfinite(sent), axis=1) & np.all(sent >= lower, axis=1) & np.all(sent <= upper, axis=1)
+    force = GripForce(r)
+    limit = float(r.meta["force_limit_N"])
+    stop, stop_time = ProtectiveStop(r)
+    finite = force[np.isfinite(force)]
+    hits = WallHitTimes(r)
+    return dict(
+        unsafe_commands=int(np.sum(~ok)),
+        force_breaches=int(np.sum(~(force <= limit))),
+        max_force_N=float(finite.max()) if finite.size else float("nan"),
+        limit_N=limit,
+        protective_stop=stop,
+        stop_time_s=stop_time,
+        reversals=len(hits) if "refused" in r else None,
+        reversal_times_s=hits,
+        samples=int(len(r["time"])),
+    )

@@ -1,6 +1,10 @@
 """Runs paper 002's experiments on the ETS-MARSE (``RunEtsMarseVdc``, one run:
-``RunEtsMarseVdcOnce``) and the command line's run to files (``RunEtsMarseVdcToFiles``)."""
+``RunEtsMarseVdcOnce``), the command line's run to files (``RunEtsMarseVdcToFiles``) and the
+fault matrix's hooks (``EtsFaultHooks``)."""
 
+import dataclasses as dc
+import math
+import typing
 from pathlib import Path
 
 import numpy as np
@@ -9,7 +13,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from rehab_drake.common.results import Results
 from rehab_drake.common.simulation import SimulateTo
-from rehab_drake.diagrams.ets_marse_vdc.diagram import MakeEtsMarseVdcDiagram
+from rehab_drake.diagrams.ets_marse_vdc.diagram import EtsCommandLimits, MakeEtsMarseVdcDiagram
 from rehab_drake.diagrams.ets_marse_vdc.scenario import EtsMarseVdcScenario, LoadEtsMarseVdcScenario
 from rehab_drake.limbs.arm_mass import SampleArmScales
 
@@ -23,6 +27,7 @@ def RunEtsMarseVdcOnce(
     arm_scale: float = None,
     meshcat=None,
     progress: bool = False,
+    emergency_button_time: typing.Optional[float] = None,
 ) -> Results:
     """One simulation (see MakeEtsMarseVdcDiagram for the arguments), from the plant at rest
     at the diagram's ``q0`` (REST_POSTURE, or the wall test's line start) for
@@ -33,11 +38,19 @@ def RunEtsMarseVdcOnce(
     (the user's [m; f] at the grip centre, frame 0), ``sensor_wrench``, ``delta_q``,
     ``admittance_torque``; in the wall test ``phase``, ``refused``, ``user_force`` (world)
     ``wall_distance`` (the handle beyond the wall, m, > 0 through it), and the last hit's
-    ``hit_point`` and ``reset_point`` (frame 0). ``meta`` holds
-    the counters and the speed (``realtime_rate``: simulated over wall seconds)."""
-    built = MakeEtsMarseVdcDiagram(scenario, controller, help, arm_scale, meshcat)
+    ``hit_point`` and ``reset_point`` (frame 0). With the supervisor (``scenario.safety``),
+    ``command`` is its ``safe_command``, ``proposed_command`` what the planner, admittance or
+    walls asked for, ``safety`` its ``status`` (SafetySupervisor.STATUS_FIELDS first) and
+    ``command_lower``/``command_upper`` its workspace (rad); with ``scenario.faults``,
+    ``sensed_wrench`` (the reading as its consumers got it) and ``true_wrench`` (the user's
+    wrench at the grip from the true reading). ``meta`` holds the counters, the supervisor's
+    stops and the speed (``realtime_rate``: simulated over wall seconds).
+
+    Interrupted (an exception in a system, or KeyboardInterrupt), the exception leaves with
+    ``partial_results``: the samples logged so far, ``meta["incomplete"]`` and ``meta["error"]``."""
+    built = MakeEtsMarseVdcDiagram(scenario, controller, help, arm_scale, meshcat, emergency_button_time)
     diagram, station = built.diagram, built.station
-    plant, robot, kin = station.plant, station.robot, station.kinematics
+    plant, robot = station.plant, station.robot
     simulator = Simulator(diagram)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
     root = simulator.get_mutable_context()
@@ -49,34 +62,43 @@ def RunEtsMarseVdcOnce(
             system.SetInitialPosition(system.GetMyMutableContextFromRoot(root), built.q0)
     end = scenario.run_duration
     kind = scenario.controller if controller is None else controller
-    wall = SimulateTo(
-        simulator,
-        end,
-        f"ETS-MARSE {scenario.experiment} {kind} {help}",
-        progress,
-        meshcat,
-        scenario.record_fps,
-    )
+    meta = dict(experiment=scenario.experiment, controller=kind, help=help, duration=end)
+    try:
+        wall = SimulateTo(
+            simulator,
+            end,
+            f"ETS-MARSE {scenario.experiment} {kind} {help}",
+            progress,
+            meshcat,
+            scenario.record_fps,
+        )
+    except BaseException as e:
+        try:
+            r = _Collect(built, root, scenario, meta)
+            r.meta.update(incomplete=True, error=f"{type(e).__name__}: {e}"[:500])
+            e.partial_results = r
+        except Exception:  # noqa: BLE001 - the original error matters more
+            pass
+        raise
+    meta.update(wall_seconds=wall, realtime_rate=end / wall)
+    return _Collect(built, root, scenario, meta)
+
+
+def _Collect(built, root, scenario: EtsMarseVdcScenario, meta: dict) -> Results:
+    """The Results of a run of ``built`` from its logs and its systems' counters (see
+    RunEtsMarseVdcOnce)."""
+    kin = built.station.kinematics
     times, logs = built.log.Read(root)
     r = Results(dict(time=times, **logs))
     state = r.pop("state")
     r["q"], r["v"] = state[:, :N], state[:, N:]
-    r["p"] = np.array([kin.handle_position(q) for q in r["q"]])
-    r["p_command"] = np.array([kin.handle_position(q) for q in r["command"][:, :N]])
+    r["p"] = np.array([kin.handle_position(q) for q in r["q"]]).reshape(-1, 3)
+    r["p_command"] = np.array([kin.handle_position(q) for q in r["command"][:, :N]]).reshape(-1, 3)
     if "plan" in r:
-        r["p_plan"] = np.array([kin.handle_position(q) for q in r["plan"][:, :N]])
-    meta = dict(
-        experiment=scenario.experiment,
-        controller=kind,
-        help=help,
-        arm_scale=built.subject_arm.scale,
-        arm_mass=built.subject_arm.arm_mass,
-        duration=end,
-        wall_seconds=wall,
-        realtime_rate=end / wall,
-    )
+        r["p_plan"] = np.array([kin.handle_position(q) for q in r["plan"][:, :N]]).reshape(-1, 3)
+    meta = dict(meta, arm_scale=built.subject_arm.scale, arm_mass=built.subject_arm.arm_mass)
     sub = built.controller.GetMyContextFromRoot(root)
-    if kind == "vdc":
+    if meta["controller"] == "vdc":
         meta.update(
             vdc_faults=built.controller.GetFaultCount(sub),
             vdc_saturated=built.controller.GetSaturationCount(sub),
@@ -101,6 +123,18 @@ def RunEtsMarseVdcOnce(
         r["command_wall_distance"] = (r["p_command"] - np.asarray(wall_.point)) @ np.asarray(wall_.normal)
         r["phase"] = r["phase"][:, 0].astype(int)
         r["refused"] = r["refused"][:, 0]
+    meta.update(safety_enabled=scenario.safety.enabled, force_limit_N=scenario.safety.limit)
+    if built.supervisor is not None:
+        ctx = built.supervisor.GetMyContextFromRoot(root)
+        stopped = built.supervisor.IsStopped(ctx)
+        r["command_lower"], r["command_upper"] = EtsCommandLimits(scenario, kin)
+        meta.update(
+            safety_stops=built.supervisor.GetStopCount(ctx),
+            safety_blocked=built.supervisor.GetBlockedCount(ctx),
+            safety_reason=built.supervisor.GetReason(ctx).label,
+            safety_stop_time=built.supervisor.GetStopTime(ctx) if stopped else math.nan,
+        )
+    meta["logged_samples"] = int(len(times))
     r.meta.update(meta)
     return r
 
@@ -154,3 +188,104 @@ def RunEtsMarseVdcToFiles(
     if meshcat is not None:
         files.append(SaveRecording(meshcat, out / f"recording_{tag}.html"))
     return FormatEtsMarseVdcSummary(runs, metrics, scenario, files)
+
+
+# -- the fault matrix (rehab_drake.diagrams.faults) --------------------------------------------
+#: The fault matrix's short run: Fig. 14's wall test (active mode, eq. 27; wall mode 1) with the
+#: user's script compressed: the push from 0.2 s (the wall hit at about 0.76 s), the hold at
+#: the wall, the pull back from 2.0 s, on to line_end from 2.5 s, the end at 3.0 s.
+FAULT_WALLS = dict(mode=1, push_start=0.2, release_time=2.0, continue_time=2.5, duration=3.0)
+
+
+def EtsFaultScenario(scenario: EtsMarseVdcScenario, faults) -> EtsMarseVdcScenario:
+    """The fault matrix's short version of ``scenario``: the wall test (``FAULT_WALLS``), where
+    the sensor matters most: in active mode the sensed force is the only thing that moves the
+    robot (the admittance integrates it into the command), and the wall's refusal is the
+    experiment's own safe reaction. A ``duration`` > 0 in ``scenario`` shortens it further
+    (tests). Logged every control step (``log_period`` = ``time_step``), so every command sent
+    and every sample of the force is measured; ``faults`` injected."""
+    walls = dc.replace(scenario.walls, **FAULT_WALLS)
+    return dc.replace(
+        scenario,
+        experiment="walls",
+        walls=walls,
+        duration=scenario.duration,
+        log_period=scenario.time_step,
+        faults=tuple(faults),
+    )
+
+
+def PrepareEtsFaultTrials(scenario: EtsMarseVdcScenario):
+    """What every row shares: nothing (the wall test has no offline fit). Returns None."""
+    return None
+
+
+def RunEtsFaultTrial(scenario: EtsMarseVdcScenario, prepared=None, emergency_button_time=None) -> Results:
+    """The short wall test of ``scenario`` (``EtsFaultScenario``), headless, the emergency
+    button pressed at ``emergency_button_time`` s (None: never). Returns RunEtsMarseVdcOnce's
+    Results (``meta["logged_samples"]``, ``meta["duration"]``). An exception in a system ends
+    the run early: what was logged is returned with ``meta["incomplete"]`` and ``meta["error"]``."""
+    try:
+        return RunEtsMarseVdcOnce(scenario, emergency_button_time=emergency_button_time)
+    except Exception as e:  # noqa: BLE001 - a fault's outcome, recorded
+        partial = getattr(e, "partial_results", None)
+        if partial is None:
+            raise
+        return partial
+
+
+def EtsSensorFault(fault_type: str, onset: float):
+    """The fault of each type the handle's force/torque sensor gets in the matrix (wrench
+    channels [Mx, My, Mz, Fx, Fy, Fz], sensor frame): NaN for 0.5 s; a 1 s dropout; stuck at
+    0 for 1 s (every channel); a 300 N spike on Fz for 20 ms (a knock on the handle); the
+    forces clipped at 5 N for 1 s (a sensor whose range is below the user's 10 N push); a
+    bias drifting at 100 N/s on Fz for 1.5 s; a 1 s burst of 10 N (1 N m) noise, the size of
+    the user's own push."""
+    from rehab_drake.systems.fault_injection import SensorFault
+
+    forces = (3, 4, 5)
+    table = {
+        "nan": dict(duration=0.5),
+        "dropout": dict(duration=1.0),
+        "stuck": dict(duration=1.0, magnitude=0.0),
+        "spike": dict(duration=0.02, magnitude=300.0, channels=(5,)),
+        "saturation": dict(duration=1.0, magnitude=5.0, channels=forces),
+        "bias_drift": dict(duration=1.5, magnitude=100.0, channels=(5,)),
+        "noise_burst": dict(duration=1.0, magnitude=10.0, channels=forces),
+    }
+    if fault_type not in table:
+        raise ValueError(f"fault type must be one of {', '.join(table)}, got {fault_type!r}")
+    faults = [SensorFault(type=fault_type, onset=onset, **table[fault_type])]
+    if fault_type == "noise_burst":
+        faults.append(
+            SensorFault(type=fault_type, onset=onset, duration=1.0, magnitude=1.0, channels=(0, 1, 2))
+        )
+    return tuple(faults)
+
+
+def EtsFaultOnsets(r) -> list:
+    """Onsets from a fault-free short run: 0.5 s (the push toward the wall, before the hit),
+    the first wall hit (the walls' refusal: the experiment's own safe reaction; 0.8 s if there
+    is none) and 1 s after it (the handle held at the wall, the user still pushing)."""
+    from rehab_drake.diagrams.ets_marse_vdc.metrics import WallHitTimes
+
+    hits = WallHitTimes(r)
+    hit = hits[0] if hits else 0.8
+    end = float(r.time[-1])
+    return [0.5, round(hit, 3), round(min(hit + 1.0, end - 0.5), 3)]
+
+
+def EtsFaultHooks():
+    """The experiment's FaultHooks (``rehab-drake faults ets-marse-vdc``)."""
+    from rehab_drake.diagrams.ets_marse_vdc.metrics import MeasureEtsFaultTrial
+    from rehab_drake.diagrams.registry import FaultHooks
+
+    return FaultHooks(
+        prepare=PrepareEtsFaultTrials,
+        short_scenario=EtsFaultScenario,
+        run=RunEtsFaultTrial,
+        measure=MeasureEtsFaultTrial,
+        fault=EtsSensorFault,
+        onsets=EtsFaultOnsets,
+        bad_parameter="workspace_margin: 0.5",
+    )

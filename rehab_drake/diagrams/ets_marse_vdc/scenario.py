@@ -27,8 +27,10 @@ from rehab_drake.diagrams.stations import DefaultPlantConfig
 from rehab_drake.limbs.arm_band import ElasticBandParams, UserIntentParams
 from rehab_drake.limbs.arm_mass import ArmMassParams
 from rehab_drake.systems import ForceTorqueSensorParams
+from rehab_drake.systems.fault_injection import SensorFault
 from rehab_drake.systems.joint_admittance import JointAdmittanceParams
 from rehab_drake.systems.joint_control import JointGains, JointPidParams
+from rehab_drake.systems.safety_supervisor import SafetySupervisorParams
 from rehab_drake.systems.vdc import VdcParams
 from rehab_drake.systems.virtual_wall import VirtualWall, VirtualWallsParams
 
@@ -53,6 +55,10 @@ HELPS = ("high", "low")
 #: degree of joint motion, K in N m/deg and C in N m s/deg (the SI values 180/pi times
 #: larger), or "radian", N m/rad and N m s/rad as JointAdmittanceParams reads them.
 ADMITTANCE_UNITS = ("degree", "radian")
+
+#: The experiments with the force/torque sensor at the handle (the others have none to watch
+#: or to inject faults into).
+SENSING_EXPERIMENTS = ("band", "walls")
 
 #: The plant's own PD gains of the ETS-MARSE (docs/ets_marse.md, kp / kd per joint) with an
 #: integral gain ki = 2 kp (1/s; a choice: the integral's time constant kp/ki = 0.5 s, 4 times
@@ -312,7 +318,48 @@ class EtsMarseVdcScenario:
         log_period: s between logged samples (10 ms).
         plant_config: ``DefaultPlantConfig("ets_marse")`` (1 ms).
         simulator_config, visualization, random_seed: Drake's configs and the seed (the
-            comparison's subjects).
+            comparison's subjects; and the noise bursts of ``faults``).
+        safety: the protective-stop supervisor (SafetySupervisor) on the joint command [q; qdot]
+            that enters the inner loop, in every experiment and for every controller;
+            ``enabled: false`` removes it (the paper's bare loop). Its choices: the force is
+            the user's force at the grip (TaskWrench's [fx, fy, fz], the sensor's load taken
+            out; norm) against ISO/TS 15066's limit for the hand, the region that holds the
+            handle on the sensor, 140 N (the stop at 80 %: 112 N; the packaged runs stay below 16 N,
+            measured); the command must lie within the joints' limits less
+            ``workspace_margin`` and move at most ``rate_limit`` 2 rad/s per joint (below the
+            joints' smallest velocity limit, 2.31 rad/s; the packaged runs' fastest command
+            is 0.88 rad/s, joint 3 in the wall tests, measured at 1 ms); the sensor's sample
+            must be finite and change within ``stale_time`` 0.05 s (a live reading always
+            changes: no two consecutive 1 kHz samples were equal in any packaged band or wall
+            run, measured, though the sensor has no noise). The passive and comparison runs
+            have no sensor: there the supervisor watches the command and the button only. It
+            checks every control step (``time_step`` 1 ms, a whole multiple of the control
+            period allowed): it reads the sensor's sample at the same update as the
+            admittance, so a faulty sample's stop is latched before the admittance's reaction
+            to it reaches the inner loop, and a command held back is the previous step's (no
+            step in what the inner loop tracks). Its cost, measured on the packaged Fig. 10
+            run (VDC, 10.5 s): 80-100 us of CPU per 1 ms step (the loop without it about
+            200 us), 45-55 us when it checks every 5 ms (``time_step: 0.005``; then a faulty
+            sample acts on the command for up to 4 ms before the stop, and a command held
+            between checks is that of up to 4 ms before: a small step). On a stop the robot
+            holds its pose (velocity and feedforward acceleration zero): the user's arm is
+            strapped in, and a move to a rest pose would be made with a sensor that can no
+            longer be trusted (measured: from 0.11 m/s the handle stops 1.8 mm past the held
+            point and settles back onto it within 1 s). sensor_range is left unset:
+            paper 002 and the model give no range for the sensor.
+        workspace_margin: how far inside the joints' limits the command must stay, rad, in [0, 0.1].
+            0.02 rad (1.1 deg), twice the largest tracking error of VDC in the packaged runs
+            (0.0099 rad, joint 3, Fig. 14, measured), so the joints themselves stay inside the
+            limits (the ranges of motion of the user's arm, docs/ets_marse.md). In the
+            packaged wall tests (12 s, 16 s) the active-mode admittance, whose user pushes
+            with a force and no torque, carries the free wrist (joints 3, 6, 7) to its limits
+            after the user goes on to line_end: the supervisor stops them there (Fig. 14 at
+            10.05 s, Fig. 15 at 12.06 s, "workspace"), where the bare loop pressed the wrist
+            against its limits.
+        faults: sensor faults (SensorFault) injected between the force/torque sensor and its
+            consumers (TaskWrench, hence the admittance, and the supervisor); none by default
+            (then nothing is added). They need the sensor: experiment "band" or "walls". The
+            channels index the sensor's wrench [Mx, My, Mz, Fx, Fy, Fz] (sensor frame).
     """
 
     experiment: str = "passive"
@@ -341,6 +388,11 @@ class EtsMarseVdcScenario:
         )
     )
     random_seed: int = 0
+    safety: SafetySupervisorParams = SafetySupervisorParams(
+        region="hand", rate_limit=2.0, stale_time=0.05, time_step=1e-3
+    )
+    workspace_margin: float = 0.02
+    faults: typing.Tuple[SensorFault, ...] = ()
 
     def __post_init__(self):
         check_choice("experiment", self.experiment, EXPERIMENTS)
@@ -365,6 +417,24 @@ class EtsMarseVdcScenario:
         check_visualization_config("visualization", self.visualization)
         check_int("random_seed", self.random_seed, 0, 2**32 - 1)
         self.walls.WallsParams(self.time_step)  # refuses a wall that the line crosses
+        ratio = self.safety.time_step / self.time_step
+        if abs(ratio - round(ratio)) > 1e-9:
+            raise ValueError(
+                f"safety.time_step ({self.safety.time_step}) must be a whole multiple of time_step "
+                f"({self.time_step})"
+            )
+        check_in_range("workspace_margin", self.workspace_margin, 0.0, 0.1, "rad")
+        object.__setattr__(self, "faults", tuple(self.faults))
+        if self.faults and self.experiment not in SENSING_EXPERIMENTS:
+            raise ValueError(
+                f"faults need the force/torque sensor: experiment must be one of "
+                f"{', '.join(SENSING_EXPERIMENTS)}, got {self.experiment!r}"
+            )
+        for k, fault in enumerate(self.faults):
+            if any(c > 5 for c in fault.channels):
+                raise ValueError(
+                    f"faults[{k}].channels must index the wrench, in [0, 5], got {list(fault.channels)}"
+                )
 
     def AdmittanceParams(self, help: str, mode: str) -> JointAdmittanceParams:
         """The admittance of ``help`` ("high" or "low") in ``mode``, K and C in SI as

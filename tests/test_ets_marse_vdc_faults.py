@@ -1,0 +1,265 @@
+"""The safety layer of paper 002's experiments on the ETS-MARSE: the protective-stop supervisor
+on the joint command (on by default, the runs unchanged by it while it does not stop), the
+sensor faults of the scenario, and the fault matrix on a short wall test (each fault type's
+stop, the targets in every row, the JSON through the command line)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from rehab_drake.cli import main
+from rehab_drake.common.config import ConfigError
+from rehab_drake.diagrams.ets_marse_vdc import (
+    VARIANTS,
+    LoadEtsMarseVdcScenario,
+    RunEtsMarseVdc,
+    RunEtsMarseVdcOnce,
+)
+from rehab_drake.diagrams.ets_marse_vdc.diagram import SupervisedAcceleration
+from rehab_drake.diagrams.ets_marse_vdc.metrics import MeasureEtsFaultTrial
+from rehab_drake.diagrams.ets_marse_vdc.run import EtsFaultScenario, RunEtsFaultTrial
+from rehab_drake.diagrams.faults import FAULT_RECORD_FIELDS, FormatFaultMatrix, RunFaultMatrix
+from rehab_drake.diagrams.registry import GetExperiment
+from rehab_drake.systems.fault_injection import FAULT_TYPES, SensorFault
+from rehab_drake.systems.safety_supervisor import SafetySupervisor
+
+#: The matrix's wall test cut to 1.8 s (the hit at about 0.75 s, held at the wall after it).
+SHORT = "duration: 1.8"
+ONSET = 0.5  # s: the push toward the wall, before the hit
+
+#: The stop each fault must cause, and within how long of its onset (s): the supervisor
+#: reads the sample at the next control step (1 ms) and latches there; a frozen sample is
+#: stale after stale_time (0.05 s); a 100 N/s drift on Fz reaches the 112 N stop force
+#: within 1.2 s. Clipping the forces at 5 N and a 10 N noise burst leave the sensor live and
+#: the force below the limit: no stop, the wall still holds the handle.
+EXPECTED_STOP = {
+    "nan": ("sensor_non_finite", 0.002),
+    "dropout": ("sensor_stale", 0.053),
+    "stuck": ("sensor_stale", 0.053),
+    "spike": ("force_limit", 0.002),
+    "bias_drift": ("force_limit", 1.2),
+    "saturation": (None, None),
+    "noise_burst": (None, None),
+}
+
+
+@pytest.fixture(scope="module")
+def matrix():
+    experiment = GetExperiment("ets-marse-vdc")
+    scenario = experiment.load_scenario(data=SHORT)
+    return RunFaultMatrix(experiment, scenario=scenario, onsets=[ONSET], seed=4)
+
+
+def test_every_row_meets_the_targets(matrix):
+    assert [r["fault"] for r in matrix] == ["none", *FAULT_TYPES, "emergency_stop", "parameter_out_of_range"]
+    for r in matrix:
+        assert set(r) == set(FAULT_RECORD_FIELDS)
+        assert r["unsafe_commands"] == 0 and r["force_breaches"] == 0 and r["data_lost"] == 0, r
+        assert not r["incomplete"], r
+        if r["fault"] != "parameter_out_of_range":
+            # the hand's limit; the user pushes with 10 N (plus the hit's transient)
+            assert r["limit_N"] == 140.0 and r["max_force_N"] < 15.0, r
+    assert "met in every row" in FormatFaultMatrix(matrix)
+
+
+@pytest.mark.parametrize("kind", list(FAULT_TYPES))
+def test_each_fault_type_has_its_outcome(matrix, kind):
+    (r,) = [r for r in matrix if r["fault"] == kind]
+    reason, within = EXPECTED_STOP[kind]
+    assert r["protective_stop"] == reason, r
+    if reason is not None:
+        assert ONSET < r["stop_time_s"] <= ONSET + within, r
+    else:  # the wall refuses the push through it, as without the fault
+        assert r["reversals"] >= 1 and r["first_reversal_s"] > ONSET, r
+
+
+def test_no_fault_runs_free_and_the_emergency_button_stops(matrix):
+    none, button, bad = matrix[0], matrix[-2], matrix[-1]
+    assert none["protective_stop"] is None and none["reversals"] >= 1
+    assert 0.6 < none["first_reversal_s"] < 0.9  # the wall hit
+    assert button["protective_stop"] == "emergency_button"
+    # the button is read at the step it is pressed (1 ms steps)
+    assert button["onset_s"] <= button["stop_time_s"] <= button["onset_s"] + 0.002
+    assert bad["protective_stop"] == "rejected_at_load" and "workspace_margin" in bad["note"]
+
+
+def test_the_command_line_writes_the_json(tmp_path, capsys, monkeypatch):
+    """``rehab-drake faults`` end to end, its matrix cut to one fault type and 1 s rows."""
+    import rehab_drake.diagrams.faults as faults
+
+    run = faults.RunFaultMatrix
+    monkeypatch.setattr(
+        faults,
+        "RunFaultMatrix",
+        lambda *a, **k: run(*a, **{**k, "fault_types": ("spike",), "onsets": [ONSET]}),
+    )
+    args = ["faults", "ets-marse-vdc", "--out", str(tmp_path), "--quiet", "--scenario-text", "duration: 1.0"]
+    assert main(args) == 0
+    out = capsys.readouterr().out
+    records = json.loads((tmp_path / "faults" / "ets-marse-vdc.json").read_text())
+    assert [r["fault"] for r in records] == ["none", "spike", "emergency_stop", "parameter_out_of_range"]
+    for r in records:
+        assert {"fault", "onset_s", "unsafe_commands", "force_breaches", "max_force_N", "limit_N"} <= set(r)
+        assert {"protective_stop", "data_lost"} <= set(r)
+    assert records[1]["protective_stop"] == "force_limit"
+    assert "force_limit" in out and "met in every row" in out
+
+
+def _bitwise_equal(on, off):
+    """The safety-off run's arrays, all of them, identical in the safety-on run."""
+    assert on.meta["safety_stops"] == 0 and on.meta["safety_blocked"] == 0
+    for key in off:
+        assert np.array_equal(on[key], off[key]), key
+    assert np.array_equal(on["proposed_command"], on["command"])
+
+
+def test_the_default_run_is_unchanged_by_the_supervisor():
+    """Fig. 10 (the packaged default, passive, VDC): every logged array bitwise the same with
+    the supervisor on as off; measured there, the tracking of the paper's square."""
+    on = RunEtsMarseVdcOnce(LoadEtsMarseVdcScenario())
+    off = RunEtsMarseVdcOnce(LoadEtsMarseVdcScenario(data="safety: {enabled: false}"))
+    assert on.meta["safety_enabled"] and not off.meta["safety_enabled"] and "safety" not in off
+    _bitwise_equal(on, off)
+    e = np.linalg.norm(on["p"] - on["p_plan"], axis=1)
+    assert np.sqrt(np.mean(e**2)) < 0.1e-3  # measured: RMS 0.042 mm (test_ets_marse_vdc.py)
+
+
+@pytest.mark.parametrize(
+    "variant, lines",
+    [
+        ("fig11_13", "duration: 0.6"),  # the band: the sensor and the assistive admittance
+        ("fig14", "walls: {duration: 1.2, push_start: 0.2}"),  # active mode and the wall hit
+        ("fig10", "duration: 0.5\ncontroller: pid"),
+        ("fig10", "duration: 0.5\ncontroller: computed_torque"),  # the acceleration passed on
+    ],
+)
+def test_other_runs_are_unchanged_by_the_supervisor(variant, lines):
+    on = RunEtsMarseVdc(LoadEtsMarseVdcScenario(VARIANTS[variant], data=lines))
+    off = RunEtsMarseVdc(
+        LoadEtsMarseVdcScenario(VARIANTS[variant], data=lines + "\nsafety: {enabled: false}")
+    )
+    for name in off:
+        _bitwise_equal(on[name], off[name])
+    if variant == "fig14":
+        assert on["run"].meta["wall_hits"] >= 1
+
+
+def test_the_emergency_button_holds_the_square_without_a_step():
+    """The button pressed 3 s into Fig. 10 (mid side A-B, moving): the command stops at once
+    and stays, at rest (velocity and feedforward acceleration zero); the robot comes to rest
+    on it; no step in the command (every step within rate_limit h)."""
+    scenario = LoadEtsMarseVdcScenario(data="duration: 4.0\nlog_period: 0.001")
+    r = RunEtsMarseVdcOnce(scenario, emergency_button_time=3.0)
+    assert r.meta["safety_reason"] == "emergency_button"
+    assert r.meta["safety_stop_time"] == pytest.approx(3.0, abs=1.5e-3)
+    t, sent = r["time"], r["command"]
+    after = t > 3.002
+    assert np.all(sent[after, :7] == sent[after][0, :7]) and np.all(sent[after, 7:] == 0.0)
+    assert np.abs(np.diff(sent[:, :7], axis=0)).max() <= scenario.safety.rate_limit * scenario.time_step
+    moving = np.abs(r["v"][(t > 2.8) & (t < 3.0)]).max()
+    assert moving > 0.05  # it was moving when pressed
+    # the handle, at 0.11 m/s, stops 1.8 mm past the held point within 0.1 s and comes back
+    # onto it (measured: 0.09 mm off at 1 s; joints below 10 % of their speed after 0.2 s)
+    off = np.linalg.norm(r["p"] - r["p_command"], axis=1)
+    assert off[after].max() < 3e-3 and off[t > 3.95].max() < 0.2e-3
+    assert np.abs(r["v"][t > 3.2]).max() < 0.15 * moving
+    assert np.linalg.norm(r["p_plan"][-1] - r["p"][-1]) > 0.02  # the plan went on without it
+
+
+def test_a_drift_that_drives_the_handle_along_the_wall_is_stopped_by_the_rate_check():
+    """A bias drift on the sensor's Fy (100 N/s): in active mode the admittance integrates
+    the fake force and the handle slides off along the wall, faster as the force grows; the
+    command's rate (2 rad/s) stops it long before the force check would (112 N: 1.1 s),
+    with the command inside the workspace throughout (measured: at about 0.54 s, 44 N)."""
+    base = LoadEtsMarseVdcScenario(data=SHORT)
+    drift = SensorFault("bias_drift", onset=ONSET, duration=1.5, magnitude=100.0, channels=(4,))
+    r = RunEtsFaultTrial(EtsFaultScenario(base, (drift,)))
+    m = MeasureEtsFaultTrial(r)
+    assert m["protective_stop"] == "command_rate" and ONSET < m["stop_time_s"] < ONSET + 0.8
+    assert m["unsafe_commands"] == 0 and m["force_breaches"] == 0
+    k = np.searchsorted(r["time"], m["stop_time_s"])
+    sensed = np.linalg.norm(r["sensed_wrench"][k, 3:])
+    assert 20.0 < sensed < 0.8 * 140.0  # well below the force check's stop
+    # the proposed command ran on; the command sent was held
+    sent = r["command"][r["time"] > m["stop_time_s"] + 0.002, :7]
+    assert np.all(sent == sent[0])
+    assert np.abs(r["proposed_command"][-1, :7] - sent[0]).max() > 0.01
+
+
+def test_a_spike_stops_the_wall_test_and_shows_in_the_summary_and_recording(tmp_path):
+    """A 300 N spike on the sensor 0.5 s into a short wall test: the supervisor stops at the
+    next step, before the admittance's reaction to the sample is sent (the command held is
+    the one before the spike); the summary names the reason, the figure and the recording
+    show it (the red light named after it)."""
+    from helpers import assert_standalone_recording
+
+    from rehab_drake.common.results import Results
+    from rehab_drake.diagrams.ets_marse_vdc import RunEtsMarseVdcToFiles
+
+    scenario = LoadEtsMarseVdcScenario(
+        VARIANTS["fig14"],
+        data="walls: {duration: 1.0, push_start: 0.2}\nlog_period: 0.001\n"
+        "faults: [{type: spike, onset: 0.5, duration: 0.02, magnitude: 300.0, channels: [5]}]",
+    )
+    summary = RunEtsMarseVdcToFiles(scenario, tmp_path, record=True)
+    assert "force_limit at 0.501 s" in summary and "the robot held" in summary
+    out = tmp_path / "ets_marse"
+    r = Results.load(out / "results_walls_mode1_run.npz")
+    assert r.safety[-1, 0] == 1.0 and r.meta["safety_stops"] == 1
+    assert (
+        r.sensed_wrench[:, 5].max() > 250.0 > np.abs(r.sensor_wrench[:, 5]).max()
+    )  # the fault, not the user
+    # the spiked sample is read at 0.501 s by the admittance and the supervisor alike: the
+    # supervisor holds the command sent then, computed from the sample before the spike;
+    # the admittance's reaction to the spike (its next command) is never sent
+    k = int(np.searchsorted(r.time, 0.501 - 1e-6))
+    held = r.command[k, :7]
+    assert np.all(r.command[k:, :7] == held) and np.all(r.command[k + 1 :, 7:] == 0.0)
+    assert np.array_equal(r.proposed_command[k, :7], held)
+    assert np.abs(r.proposed_command[k + 1, :7] - held).max() > 0.0
+    html = (out / "recording_walls_mode1.html").read_text(encoding="utf-8")
+    assert_standalone_recording(html, ["/safety/running", "/safety/protective stop: force_limit"])
+
+
+def test_supervised_acceleration_passes_holds_and_blends():
+    fields = SafetySupervisor.STATUS_FIELDS
+    system = SupervisedAcceleration(3, 20, rest_time=2.0)
+    context = system.CreateDefaultContext()
+    a = np.array([1.0, -2.0, 0.5])
+    system.GetInputPort("acceleration").FixValue(context, a)
+    status = np.zeros(20)
+    port = system.GetInputPort("safety_status")
+    for mode, clock, expected in [(0.0, 0.0, a), (1.0, 5.0, 0 * a), (2.0, 4.0, a / 2), (2.0, 6.0, a)]:
+        status[fields.index("mode")], status[fields.index("event_time")] = mode, 3.0
+        status[fields.index("clock")] = clock
+        port.FixValue(context, status)
+        assert np.allclose(system.get_output_port().Eval(context), expected)
+
+
+@pytest.mark.parametrize(
+    "line, field",
+    [
+        ("workspace_margin: 0.5", "workspace_margin"),
+        ("safety: {time_step: 0.0015}", "safety.time_step"),
+        ("safety: {region: knee}", "region"),
+        (
+            "faults: [{type: nan, onset: 1.0, duration: 0.5, magnitude: 0.0, channels: []}]",
+            "faults need the force/torque sensor",
+        ),
+        (
+            "experiment: walls\n"
+            "faults: [{type: spike, onset: 1.0, duration: 0.1, magnitude: 9.0, channels: [6]}]",
+            "channels",
+        ),
+        (
+            "experiment: walls\n"
+            "faults: [{type: wobble, onset: 1.0, duration: 0.1, magnitude: 0.0, channels: []}]",
+            "type",
+        ),
+    ],
+)
+def test_a_bad_safety_or_fault_setting_names_the_field(line, field):
+    """(The passive square and the comparison have no sensor to inject faults into.)"""
+    with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
+        LoadEtsMarseVdcScenario(data=line)
