@@ -10,6 +10,11 @@ path (eq. 11) under an unknown disturbance (eq. 12), against fixed impedance (se
 Scenarios (``VARIANTS``): ``hman_path.yaml`` (assistive, adaptive, 20 cycles; ``mode`` and
 ``controller`` select the six runs of Figs. 6-9) and ``hman_path_trials.yaml`` (the
 multiple-trial study of Figs. 10-13, ``trials.py``).
+
+A protective-stop SafetySupervisor watches every run (``scenario.safety``; ``safety.py``:
+HmanStopLayer brings the reference softly to rest on a stop); sensor faults on the measured
+f_h come from ``scenario.faults``, and ``rehab-drake faults hman-path`` runs the fault matrix
+(``HmanFaultHooks``).
 """
 
 from rehab_drake.diagrams.hman_path.diagram import HmanPathDiagram, MakeHmanPathDiagram
@@ -20,7 +25,7 @@ from rehab_drake.diagrams.hman_path.metrics import (
     HmanPathRunMetrics,
     MeasureHmanPath,
 )
-from rehab_drake.diagrams.hman_path.run import RunHmanPath, RunHmanPathToFiles
+from rehab_drake.diagrams.hman_path.run import HmanFaultHooks, RunHmanPath, RunHmanPathToFiles
 from rehab_drake.diagrams.hman_path.scenario import (
     CONTROLLERS,
     MODES,
@@ -44,6 +49,7 @@ __all__ = [
     "SCENARIO_FILE",
     "VARIANTS",
     "FormatHmanPathSummary",
+    "HmanFaultHooks",
     "HmanPathDiagram",
     "HmanPathMetrics",
     "HmanPathScenario",
@@ -79,4 +85,5 @@ EXPERIMENT = Experiment(
     loader=LoadHmanPathScenario,
     main=RunHmanPathExperiment,
     metrics=HmanPathRunMetrics,
+    faults=HmanFaultHooks(),
 )

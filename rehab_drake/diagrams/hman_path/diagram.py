@@ -12,15 +12,28 @@
 
 The fixed-impedance comparison (section 4.5) is the same loop with the learner replaced by
 the circle itself ([X_od, Xdot_od] from a TrajectorySource) and the adaptation off.
+
+With ``scenario.safety`` (on by default) the measured f_h passes the scenario's sensor faults
+(``scenario.faults``, none by default: then nothing is added) and HmanStopLayer's guard on
+its way to the learner and u1; a SafetySupervisor watches the measured force against the
+hand's ISO/TS 15066 limit and the reference [X_d, Xdot_d] against the handle's workspace, and
+the layer hands the controller its inputs, the paper's loop's while running, the soft stop's
+on a protective stop:
+
+    f_h -> [SensorFaultInjector] -> HmanStopLayer.guarded_force -> learner, u1
+    [X_d, Xdot_d] -> SafetySupervisor (force: the layer's peak) -> HmanStopLayer
+        -> [R, e, e_dot, u1] -> AdaptiveImpedanceController; [X_r, V_r] -> eq. 12
 """
 
 import copy
 import dataclasses as dc
+import typing
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import (
     Adder,
+    ConstantVectorSource,
     Demultiplexer,
     MatrixGain,
     Multiplexer,
@@ -29,10 +42,13 @@ from pydrake.systems.primitives import (
 )
 
 from rehab_drake.common.simulation import AddSignalLog, SignalLog
+from rehab_drake.diagrams.hman_path.safety import HmanStopLayer, HmanWorkspace
 from rehab_drake.diagrams.hman_path.scenario import HmanPathScenario
 from rehab_drake.diagrams.stations import AddHmanStation
 from rehab_drake.models.hman.kinematics import JOINT_NAMES
 from rehab_drake.systems import AdaptiveImpedanceController, CirclePath, PathFrame, PathTrajectoryLearner
+from rehab_drake.systems.fault_injection import AddSensorFaults
+from rehab_drake.systems.safety_supervisor import SafetyStatusDisplay, SafetySupervisor
 
 
 @dc.dataclass
@@ -47,6 +63,9 @@ class HmanPathDiagram:
     learner: object  # PathTrajectoryLearner, or None for the fixed impedance
     path: object
     log: SignalLog
+    supervisor: typing.Optional[SafetySupervisor] = None
+    stop_layer: typing.Optional[HmanStopLayer] = None
+    workspace: tuple = ()  # (lower, upper) of the reference, m
 
 
 def StateSelector(plant, robot) -> np.ndarray:
@@ -81,13 +100,31 @@ def FeedForward(scenario: HmanPathScenario) -> MatrixGain:
     return MatrixGain(np.hstack([np.zeros((2, 2)), b * np.eye(2), m * np.eye(2), -np.eye(2)]))
 
 
-def MakeHmanPathDiagram(scenario: HmanPathScenario, meshcat=None) -> HmanPathDiagram:
+def MakeHmanPathDiagram(
+    scenario: HmanPathScenario,
+    meshcat=None,
+    emergency_button_time: typing.Optional[float] = None,
+    reset_time: typing.Optional[float] = None,
+) -> HmanPathDiagram:
     """Builds the diagram of paper 003's Fig. 3 for ``scenario`` (copied, never changed).
 
     The plant's own PD (``drake:controller_gains``) is left disarmed (its desired-state
     input unconnected); the controller's force, clamped to the actuators' 50 N effort limit,
-    enters as the generalized force on the joints x, y."""
+    enters as the generalized force on the joints x, y.
+
+    With ``scenario.safety.enabled`` (the default) the supervisor and HmanStopLayer join the
+    loop (see the module); ``emergency_button_time`` (s) presses its emergency button then,
+    held to the end, or, with ``reset_time`` (s, later), released 0.05 s before a reset at
+    ``reset_time``. With ``meshcat`` the supervisor's state is a light above the table
+    (green running, red on a stop, named after its reason)."""
     scenario = copy.deepcopy(scenario)
+    safety = scenario.safety.enabled
+    if not safety and emergency_button_time is not None:
+        raise ValueError("emergency_button_time needs the supervisor (safety.enabled)")
+    if reset_time is not None and (
+        emergency_button_time is None or reset_time <= emergency_button_time + 0.05
+    ):
+        raise ValueError("reset_time must come more than 0.05 s after emergency_button_time")
     omega = scenario.robot_omega
     b = DiagramBuilder()
     # the user's forces from C++ primitives (limbs.arm_path.AddHmanUserPrimitives: the laws
@@ -114,6 +151,48 @@ def MakeHmanPathDiagram(scenario: HmanPathScenario, meshcat=None) -> HmanPathDia
     b.Connect(vel.get_output_port(), frame.GetInputPort("velocity"))
     controller = b.AddNamedSystem("controller", AdaptiveImpedanceController(scenario.impedance_params))
     human_force = station.ports["human_force"]
+    # the force as the learner and u1 measure it: f_h itself, or with the supervisor, with the
+    # scenario's faults and through the stop layer's guard
+    force_for_learner = force_for_feedforward = human_force
+    supervisor = layer = sensed = None
+    lower, upper = HmanWorkspace(plant, robot, JOINT_NAMES, scenario.workspace_margin)
+    if safety:
+        sensed = AddSensorFaults(b, human_force, scenario.faults, scenario.time_step, scenario.random_seed)
+        supervisor = b.AddNamedSystem(
+            "safety_supervisor",
+            SafetySupervisor(
+                scenario.safety,
+                lower,
+                upper,
+                force_size=1,
+                sample_size=2,
+                with_velocity=True,
+                initial_command=path.value(0.0)[:2, 0],
+            ),
+        )
+        layer = b.AddNamedSystem(
+            "stop_layer",
+            HmanStopLayer(
+                scenario.safety,
+                frame,
+                lower,
+                upper,
+                scenario.stop_time,
+                scenario.time_step,
+                scenario.model_mass,
+                scenario.model_damping,
+                scenario.impedance_params.kd,
+                supervisor.status_size,
+            ),
+        )
+        b.Connect(sensed, layer.GetInputPort("sensed_force"))
+        b.Connect(sensed, supervisor.GetInputPort("sample"))
+        b.Connect(layer.GetOutputPort("supervised_force"), supervisor.GetInputPort("force"))
+        b.Connect(supervisor.GetOutputPort("status"), layer.GetInputPort("status"))
+        guard = b.AddNamedSystem("guarded_force_split", Demultiplexer([2, 2]))
+        b.Connect(layer.GetOutputPort("guarded_force"), guard.get_input_port())
+        force_for_feedforward, force_for_learner = guard.get_output_port(0), guard.get_output_port(1)
+        _AddButtons(b, supervisor, emergency_button_time, reset_time)
     # R, e and e_dot, read every step, from PathFrame's one combined port (one call into
     # Python a step instead of three), split in C++
     split = b.AddNamedSystem("path_frame_split", Demultiplexer([4, 2, 2]))
@@ -122,7 +201,7 @@ def MakeHmanPathDiagram(scenario: HmanPathScenario, meshcat=None) -> HmanPathDia
     learner = None
     if scenario.controller == "adaptive":
         learner = b.AddNamedSystem("learner", PathTrajectoryLearner(scenario.learner_params, path))
-        b.Connect(human_force, learner.GetInputPort("force"))
+        b.Connect(force_for_learner, learner.GetInputPort("force"))
         b.Connect(rotation, learner.GetInputPort("rotation"))
         desired = learner.GetOutputPort("desired_state")
         acceleration = learner.GetOutputPort("desired_acceleration")
@@ -147,17 +226,42 @@ def MakeHmanPathDiagram(scenario: HmanPathScenario, meshcat=None) -> HmanPathDia
         desired, acceleration = source.get_output_port(), accel_source.get_output_port()
         e, e_dot = e_path, e_path_rate
         cycle = None
-    b.Connect(desired, station.ports["disturbance_desired_state"])
     ff_in = b.AddNamedSystem("feedforward_inputs", Multiplexer([4, 2, 2]))
     ff = b.AddNamedSystem("feedforward", FeedForward(scenario))
     b.Connect(desired, ff_in.get_input_port(0))
     b.Connect(acceleration, ff_in.get_input_port(1))
-    b.Connect(human_force, ff_in.get_input_port(2))
+    b.Connect(force_for_feedforward, ff_in.get_input_port(2))
     b.Connect(ff_in.get_output_port(), ff.get_input_port())
-    b.Connect(e, controller.GetInputPort("task_error"))
-    b.Connect(e_dot, controller.GetInputPort("task_error_rate"))
-    b.Connect(rotation, controller.GetInputPort("rotation"))
-    b.Connect(ff.get_output_port(), controller.GetInputPort("feedforward"))
+    reference = desired  # what the controller tracks, [X_r, V_r]
+    u1 = ff.get_output_port()
+    if safety:
+        # the supervisor watches the reference; the layer hands the controller its inputs
+        command = b.AddNamedSystem("command_split", Demultiplexer([2, 2]))
+        b.Connect(desired, command.get_input_port())
+        b.Connect(command.get_output_port(0), supervisor.GetInputPort("command"))
+        b.Connect(command.get_output_port(1), supervisor.GetInputPort("command_velocity"))
+        b.Connect(desired, layer.GetInputPort("desired_state"))
+        b.Connect(acceleration, layer.GetInputPort("desired_acceleration"))
+        live = b.AddNamedSystem("controller_live_inputs", Multiplexer([4, 2, 2, 2]))
+        for i, port in enumerate((rotation, e, e_dot, u1)):
+            b.Connect(port, live.get_input_port(i))
+        b.Connect(live.get_output_port(), layer.GetInputPort("live"))
+        handle = b.AddNamedSystem("handle_state", Multiplexer([2, 2]))
+        b.Connect(pos.get_output_port(), handle.get_input_port(0))
+        b.Connect(vel.get_output_port(), handle.get_input_port(1))
+        b.Connect(handle.get_output_port(), layer.GetInputPort("handle_state"))
+        b.Connect(controller.GetOutputPort("damping"), layer.GetInputPort("damping"))
+        inputs = b.AddNamedSystem("controller_inputs_split", Demultiplexer([4, 2, 2, 2]))
+        b.Connect(layer.GetOutputPort("controller_inputs"), inputs.get_input_port())
+        rotation_in, e_in, e_dot_in, u1_in = (inputs.get_output_port(i) for i in range(4))
+        reference = layer.GetOutputPort("reference")
+    else:
+        rotation_in, e_in, e_dot_in, u1_in = rotation, e, e_dot, u1
+    b.Connect(reference, station.ports["disturbance_desired_state"])
+    b.Connect(e_in, controller.GetInputPort("task_error"))
+    b.Connect(e_dot_in, controller.GetInputPort("task_error_rate"))
+    b.Connect(rotation_in, controller.GetInputPort("rotation"))
+    b.Connect(u1_in, controller.GetInputPort("feedforward"))
     # the force as the generalized force on the joints x, y (the identity Jacobian), clamped
     # to the actuators' effort limit: with the desired-state input unconnected, Drake 1.51's
     # plant ignores the actuation input of PD-controlled actuators (measured: 10 N on the
@@ -198,6 +302,10 @@ def MakeHmanPathDiagram(scenario: HmanPathScenario, meshcat=None) -> HmanPathDia
             cycle_rms=learner.GetOutputPort("cycle_force_error_rms"),
             learning=learner.GetOutputPort("learning"),
         )
+    if safety:
+        ports.update(X_ref=reference, safety=supervisor.GetOutputPort("status"))
+        if scenario.faults:
+            ports["f_h_sensed"] = sensed
     # one hold and one sink for all signals (rather than one pair per signal): the same
     # samples, 34 systems fewer (measured: 2.6x -> 3.1x real time before the Python systems
     # were sped up; benchmarks/bench_hman_path.py)
@@ -206,5 +314,50 @@ def MakeHmanPathDiagram(scenario: HmanPathScenario, meshcat=None) -> HmanPathDia
         from rehab_drake.common.visualization import ApplyVisualization
 
         ApplyVisualization(b, meshcat, scenario.visualization, plant, station.scene_graph, station.drawings)
+        if supervisor is not None:
+            display = b.AddNamedSystem(
+                "safety_display",
+                SafetyStatusDisplay(
+                    meshcat,
+                    supervisor.status_size,
+                    _LightPosition(plant, robot),
+                    scenario.visualization.publish_period,
+                    radius=0.02,
+                ),
+            )
+            b.Connect(supervisor.GetOutputPort("status"), display.get_input_port())
         station.FrameCamera(meshcat)
-    return HmanPathDiagram(b.Build(), station, frame, controller, learner, path, log)
+    return HmanPathDiagram(
+        b.Build(), station, frame, controller, learner, path, log, supervisor, layer, (lower, upper)
+    )
+
+
+def _AddButtons(b, supervisor, emergency_button_time, reset_time):
+    """The supervisor's emergency button (pressed at ``emergency_button_time`` and held, or
+    released 0.05 s before ``reset_time``) and its reset (pressed at ``reset_time``)."""
+    from pydrake.trajectories import PiecewisePolynomial
+
+    def Steps(name, times, values):
+        if times is None:
+            return b.AddNamedSystem(name, ConstantVectorSource([0.0]))
+        return b.AddNamedSystem(name, TrajectorySource(PiecewisePolynomial.ZeroOrderHold(times, [values])))
+
+    if emergency_button_time is None:
+        button = Steps("emergency_button", None, None)
+    else:
+        t = float(emergency_button_time)
+        if reset_time is None:
+            button = Steps("emergency_button", [0.0, t, t + 1.0], [0.0, 1.0, 1.0])
+        else:
+            release = float(reset_time) - 0.05
+            button = Steps("emergency_button", [0.0, t, release, release + 1.0], [0.0, 1.0, 0.0, 0.0])
+    times = None if reset_time is None else [0.0, float(reset_time), float(reset_time) + 1.0]
+    reset = Steps("safety_reset", times, [0.0, 1.0, 1.0])
+    b.Connect(button.get_output_port(), supervisor.GetInputPort("button"))
+    b.Connect(reset.get_output_port(), supervisor.GetInputPort("reset"))
+
+
+def _LightPosition(plant, robot):
+    """Where the safety light hangs: above the table, beyond the circle's far side."""
+    frame = plant.GetFrameByName("handle_point", robot)
+    return frame.CalcPoseInWorld(plant.CreateDefaultContext()).translation() + np.array([0.1, 0.2, 0.25])

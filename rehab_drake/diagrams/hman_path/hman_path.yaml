@@ -87,3 +87,7 @@ visualization:
   delete_on_initialization_event: true
   enable_alpha_sliders: false
 random_seed: 0
+safety: {enabled: true, region: hand, stop_fraction: 0.8, rate_limit: 2.0, stale_time: 0.05, rest_time: 2.0, time_step: 0.01}
+workspace_margin: 0.02     # m inside the x, y joints' limits
+stop_time: 0.25            # s for a protective stop to bring the reference to rest
+faults: []                 # sensor faults on f_h (SensorFault: type, onset, duration, magnitude, channels)

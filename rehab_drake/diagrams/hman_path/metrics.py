@@ -121,6 +121,11 @@ def FormatHmanPathSummary(r: Results, m: HmanPathMetrics, files=()) -> str:
     )
     if meta.get("learner_stop_message"):
         lines.append(meta["learner_stop_message"])
+    if meta.get("safety_enabled"):
+        limit = meta["force_limit_N"]
+        lines.append(f"protective stop (supervisor, hand limit {limit:g} N): {FormatHmanStops(r)}")
+    elif "safety_enabled" in meta:
+        lines.append("protective stop: supervisor off (safety.enabled: false)")
     lines += [f"wrote {f}" for f in files]
     return "\n".join(lines)
 
@@ -142,3 +147,70 @@ def HmanPathRunMetrics(scenario: HmanPathScenario) -> dict:
         wall_s=float(r.meta["wall_s"]),
     )
     return out
+
+
+# -- the fault matrix and the protective stop -------------------------------------------------
+def EffortClampEpisodes(r) -> list:
+    """(start, end) times (s) of the logged stretches in which the controller asked more
+    than the actuators' effort limit (``meta["effort_limit_N"]``) on an axis and the clamp
+    acted: this experiment's own reaction to a demand it cannot meet."""
+    limit = float(r.meta.get("effort_limit_N", 50.0))
+    over = np.any(np.abs(np.asarray(r["u"], float)) > limit, axis=1)
+    starts = np.flatnonzero(over & ~np.r_[False, over[:-1]])
+    ends = np.flatnonzero(over & ~np.r_[over[1:], False])
+    t = np.asarray(r["time"], float)
+    return [(float(t[a]), float(t[b])) for a, b in zip(starts, ends, strict=True)]
+
+
+def FirstStop(r):
+    """(reason label, time s) of the first protective stop in ``r["safety"]``, or (None, None)."""
+    from rehab_drake.systems.safety_supervisor import StopReason
+
+    if "safety" not in r or not r["safety"].size:
+        return None, None
+    stopped = np.flatnonzero(r["safety"][:, 0] == 1.0)
+    if not stopped.size:
+        return None, None
+    k = stopped[0]
+    return StopReason(int(r["safety"][k, 1])).label, float(r["time"][k])
+
+
+def MeasureHmanFaultTrial(r) -> dict:
+    """The fault matrix's measures of a ``RunHmanFaultTrial`` results object (see
+    ``FaultHooks.measure``): ``unsafe_commands`` the samples in which what was sent on was
+    not safe: the reference the controller tracked (``X_ref``, or X_d without the
+    supervisor) non-finite or outside the workspace (``command_lower``/``command_upper``),
+    or the force to the plant (u, clamped to the effort limit) non-finite;
+    ``force_breaches`` the samples of the arm's true force |f_h| (before any injected fault)
+    over the hand's limit; the first protective stop; ``reversals`` the episodes of the
+    experiment's own reaction, the effort clamp (``EffortClampEpisodes``), and their start
+    times."""
+    reference = r["X_ref"] if "X_ref" in r else r["X_d"]
+    X = np.asarray(reference, float)[:, :2]
+    lower, upper = r["command_lower"], r["command_upper"]
+    ok = np.all(np.isfinite(reference), axis=1) & np.all(X >= lower, axis=1) & np.all(X <= upper, axis=1)
+    ok &= np.all(np.isfinite(r["u"]), axis=1)
+    force = np.linalg.norm(np.asarray(r["f_h"], float), axis=1)
+    limit = float(r.meta["force_limit_N"])
+    stop, stop_time = FirstStop(r)
+    finite = force[np.isfinite(force)]
+    episodes = EffortClampEpisodes(r)
+    return dict(
+        unsafe_commands=int(np.sum(~ok)),
+        force_breaches=int(np.sum(~(force <= limit))),
+        max_force_N=float(finite.max()) if finite.size else float("nan"),
+        limit_N=limit,
+        protective_stop=stop,
+        stop_time_s=stop_time,
+        reversals=len(episodes),
+        reversal_times_s=[a for a, _ in episodes],
+        samples=int(len(r["time"])),
+    )
+
+
+def FormatHmanStops(r) -> str:
+    """The run's protective stop as text: "none", or its reason and time."""
+    reason, t = FirstStop(r)
+    if reason is None:
+        return "none"
+    return f"{reason} at {t:.2f} s, the reference brought to rest and held"

@@ -24,7 +24,9 @@ from rehab_drake.common.validation import (
 from rehab_drake.diagrams.stations import DefaultPlantConfig
 from rehab_drake.limbs.arm_path import HumanPathForceParams, PathDisturbanceParams
 from rehab_drake.systems import AdaptiveImpedanceParams, PathLearnerParams
+from rehab_drake.systems.fault_injection import SensorFault
 from rehab_drake.systems.path_learner import PAPER_003_DESIRED_FORCES
+from rehab_drake.systems.safety_supervisor import SafetySupervisorParams
 
 HERE = Path(__file__).resolve().parent
 SCENARIO_FILE = HERE / "hman_path.yaml"
@@ -154,7 +156,40 @@ class HmanPathScenario:
             (the paper gives none); the controller's and the learner's time_step must equal it.
         log_period: s between logged samples (10 ms).
         plant_config: the plant, ``DefaultPlantConfig("hman")`` (1 ms, under the 1 kHz control).
-        simulator_config, visualization, random_seed: Drake's configs and the seed.
+        simulator_config, visualization, random_seed: Drake's configs and the seed (also
+            the seed of injected noise bursts).
+        safety: the protective-stop supervisor (SafetySupervisor), on by default;
+            ``enabled: false`` removes it and everything it needs (the paper's bare loop, the
+            same numbers as with it on and no stop: measured bitwise on the 20-cycle runs of
+            every mode, adaptive and fixed). What it watches: the measured human force
+            |f_h| against the hand's ISO/TS 15066 limit, 140 N (the stop at 80 %: 112 N; the
+            20-cycle runs reach 3.7 N adaptive and 42 N with the fixed impedance, measured),
+            every control sample (HmanStopLayer hands it the peak since its last check); the
+            sample's freshness (stale after 0.05 s: the user's path always moves, so a
+            working reading always changes; a stuck reading or a dropout is caught 50-70 ms
+            on); the reference [X_d, Xdot_d] the impedance tracks against the handle's table
+            (the joints' limits less ``workspace_margin``) and its rate against 2 m/s (the
+            joints' velocity limit; the exercise's fastest is 1.2 m/s, the learner's first
+            cycle). It checks every 10 ms, not every 1 ms control step: its Python update
+            at 1 kHz costs about a fifth more CPU time per run (measured on 5-cycle runs),
+            and nothing unsafe passes between checks: its output tests every command
+            against the window (the layer holds a command outside it and stops), and the
+            layer's guard keeps every bad force sample from the learner and u1. The
+            sensor's range is not checked (``sensor_range`` None: the model's sensor has no
+            documented range). On a stop the reference comes to rest within ``stop_time``
+            (HmanStopLayer, StopProfile).
+        workspace_margin: how far inside the x, y joint limits the reference must stay, m,
+            in [0, 0.05] (2 cm: the circle with the learner's largest offset, 5 cm, reaches
+            1.2 cm from the circle's extent, 8 cm inside the limits).
+        stop_time: s, in [0.05, 2]: how long a protective stop takes to bring the reference
+            from its speed to rest (StopProfile). 0.25 s: from the exercise's 0.63 m/s, a
+            peak deceleration of 4.7 m/s^2 (about 9 N on the 2 kg handle, under the 50 N effort
+            limit) over 8 cm of travel along the reference's own motion; shorter ones brake
+            the user's hand harder, longer ones carry it further.
+        faults: sensor faults injected into the measured human force f_h (channels [x, y])
+            between the force's source and its consumers (the learner, u1 and the
+            supervisor; the arm's true force, the plant's, is unchanged); none by default
+            (then nothing is added). They need the supervisor's diagram (safety on).
     """
 
     study: str = "single"
@@ -181,6 +216,12 @@ class HmanPathScenario:
         )
     )
     random_seed: int = 0
+    safety: SafetySupervisorParams = SafetySupervisorParams(
+        region="hand", rate_limit=2.0, stale_time=0.05, time_step=0.01
+    )
+    workspace_margin: float = 0.02
+    stop_time: float = 0.25
+    faults: typing.Tuple[SensorFault, ...] = ()
 
     def __post_init__(self):
         check_choice("study", self.study, STUDIES)
@@ -217,6 +258,21 @@ class HmanPathScenario:
             raise ValueError(f"plant_config.time_step ({step}) must divide time_step ({self.time_step})")
         check_visualization_config("visualization", self.visualization)
         check_int("random_seed", self.random_seed, 0, 2**32 - 1)
+        ratio = self.safety.time_step / self.time_step
+        if abs(ratio - round(ratio)) > 1e-9:
+            raise ValueError(
+                f"safety.time_step ({self.safety.time_step}) must be a whole number of "
+                f"time_step ({self.time_step})"
+            )
+        check_in_range("workspace_margin", self.workspace_margin, 0.0, 0.05, "m")
+        check_in_range("stop_time", self.stop_time, 0.05, 2.0, "s")
+        for k, fault in enumerate(self.faults):
+            if any(c > 1 for c in fault.channels):
+                raise ValueError(
+                    f"faults[{k}].channels must index the force [x, y], in [0, 1], got {list(fault.channels)}"
+                )
+        if self.faults and not self.safety.enabled:
+            raise ValueError("faults are injected in the supervised diagram: they need safety.enabled")
 
     @property
     def desired_force(self) -> float:
