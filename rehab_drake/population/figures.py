@@ -80,8 +80,10 @@ def _has_gate_columns(table):
 def GateStudyTable(table, varied):
     """Per gate setting (the varied fields): the fraction of healthy runs that reversed
     (``false_rate``: each patient's healthy check through the gate and a healthy patient's
-    stage 3) and of the impaired patients whose knee met its limit but were never reversed
-    (``missed_rate``), with the counts. None when the table is not the knee's."""
+    stage 3), of the impaired patients whose knee met its limit but were never reversed
+    (``missed_rate``), with the counts, and the farthest an impaired knee went past its
+    limit (``worst_overshoot_deg``: what a late reversal costs). None when the table is not
+    the knee's."""
     import pandas as pd
 
     if not _has_gate_columns(table):
@@ -106,6 +108,11 @@ def GateStudyTable(table, varied):
             impaired_engaged=engaged,
             missed=int(group.missed.sum()),
             missed_rate=float(group.missed.sum() / engaged) if engaged else float("nan"),
+            worst_overshoot_deg=(
+                float(group[group.engaged].knee_overshoot_deg.max())
+                if engaged and "knee_overshoot_deg" in group
+                else float("nan")
+            ),
             reversed_patients=",".join(str(i) for i in group[group.reversals > 0]["index"]),
         )
         rows.append(row)
@@ -113,26 +120,36 @@ def GateStudyTable(table, varied):
 
 
 def WriteGateStudyFigure(study, varied, path) -> Path:
-    """False-reversal and missed rates against the first varied field, a line per value of
-    the second."""
+    """False-reversal and missed rates and the worst overshoot of an impaired knee past its
+    limit against the first varied field (a log axis when it spans more than a decade), a
+    line per value of the second."""
     import matplotlib.pyplot as plt
+    from matplotlib import ticker
 
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
+    fig, axes = plt.subplots(1, 3, figsize=(14, 3.8))
     x_name = varied[0] if varied else None
     groups = study.groupby(varied[1]) if len(varied) > 1 else [(None, study)]
     for value, group in groups:
         x = group[x_name].to_numpy(float) if x_name else np.zeros(len(group))
-        label = f"{varied[1]} = {value:g}" if value is not None else None
+        label = f"{varied[1]} = {value:g}" if value is not None else "all runs"
         axes[0].plot(x, 100 * group.false_rate, "o-", label=label)
         axes[1].plot(x, 100 * group.missed_rate, "s-", label=label)
+        axes[2].plot(x, group.worst_overshoot_deg, "^-", label=label)
     axes[0].set_title("false reversals of healthy legs (%)")
     axes[1].set_title("impaired knees never reversed (%)")
-    for ax in axes:
+    axes[2].set_title("worst impaired knee past its limit (deg)")
+    values = study[x_name].to_numpy(float) if x_name else np.zeros(1)
+    for k, ax in enumerate(axes):
         ax.set_xlabel(x_name or "setting")
-        ax.set_ylim(-5, 105)
+        if k < 2:
+            ax.set_ylim(-5, 105)
+        if values.min() > 0 and values.max() > 10 * values.min():
+            ax.set_xscale("log")
+            ax.set_xticks(np.unique(values))
+            ax.xaxis.set_major_formatter(ticker.FormatStrFormatter("%g"))
+            ax.xaxis.set_minor_formatter(ticker.NullFormatter())
         ax.grid(alpha=0.3)
-        if len(varied) > 1:
-            ax.legend(fontsize=8)
+        ax.legend(fontsize=8)
     n = int(study.runs.iloc[0]) if len(study) else 0
     fig.suptitle(f"gate study: {n} patients per setting")
     fig.tight_layout()
@@ -151,6 +168,7 @@ def GateStudySummary(table, varied) -> list:
         setting = ", ".join(f"{f} = {row[f]:g}" for f in varied) or "all runs"
         lines.append(
             f"    {setting}: false {row.false_reversals}/{row.runs}, missed {row.missed}/"
-            f"{row.impaired_engaged}; reversed patients [{row.reversed_patients}]"
+            f"{row.impaired_engaged}, worst overshoot {row.worst_overshoot_deg:.2f} deg; "
+            f"reversed patients [{row.reversed_patients}]"
         )
     return lines
