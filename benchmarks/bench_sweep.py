@@ -17,8 +17,12 @@ other:
   from the fixed one.
 
 Targets (issue 13): 2 workers at least 1.7x the runs per minute of 1, and the machinery's
-per-run overhead under 10 % of a bare run. The figures are wall times: a sweep is about
-wall time, and the machine should be otherwise idle (2 cores here; 2 workers use both).
+per-run overhead under 10 % of a bare run: the sweep's wall time outside its runs (each
+row's ``run_wall_s`` times the run inside the task), cluster start-up apart. The runs inside
+the sweep against the bare ones, and the whole wall time against the bare loop, are printed
+too; those compare two sets of runs that differ by several per cent between repeats. The
+figures are wall times: a sweep is about wall time, and the machine should be otherwise
+idle (2 cores here; 2 workers use both).
 """
 
 import argparse
@@ -71,7 +75,7 @@ def main(argv=None):
         experiment.metrics(TaskScenario(task, experiment))
     bare = time.perf_counter() - start
 
-    walls, failed = {}, 0
+    walls, inside, failed = {}, {}, 0
     folder = Path(tempfile.mkdtemp(prefix="bench_sweep_"))
     try:
         for label, workers in (("serial", 0), ("1 worker", 1), ("2 workers", 2)):
@@ -86,6 +90,7 @@ def main(argv=None):
                 figures=False,
             )
             walls[label] = result.wall
+            inside[label] = float(result.table.run_wall_s.sum())
             failed += result.failed
     finally:
         shutil.rmtree(folder, ignore_errors=True)
@@ -106,6 +111,18 @@ def main(argv=None):
         print(line)
     serial_overhead = walls["serial"] / bare - 1.0
     worker_overhead = (walls["1 worker"] - startup[1]) / bare - 1.0
+    # the machinery alone: the sweep's wall time outside its runs (each row's run_wall_s is
+    # the run inside RunTask), per run, against a bare run; steadier than the difference of
+    # two sets of runs, which vary by several per cent from one run to the next
+    outside = {
+        k: (walls[k] - inside[k] - (startup[1] if k == "1 worker" else 0.0)) / n
+        for k in ("serial", "1 worker")
+    }
+    print(
+        "  runs inside the sweep against bare: "
+        + ", ".join(f"{k} {inside[k] / bare - 1.0:+.1%}" for k in ("serial", "1 worker"))
+        + " (the run itself, on this machine's noise)"
+    )
     speedup = walls["1 worker"] / walls["2 workers"]
     steady = (walls["1 worker"] - startup[1]) / (walls["2 workers"] - startup[2])
     verdict = "meets" if speedup >= TARGET_SPEEDUP else "MISSES"
@@ -113,10 +130,16 @@ def main(argv=None):
         f"  2 workers against 1: {speedup:.2f}x ({steady:.2f}x without start-up; "
         f"{verdict} the {TARGET_SPEEDUP}x target)"
     )
-    verdict = "meets" if max(serial_overhead, worker_overhead) < TARGET_OVERHEAD else "MISSES"
+    machinery = max(outside.values()) / per_run
+    verdict = "meets" if machinery < TARGET_OVERHEAD else "MISSES"
     print(
-        f"  machinery per run: {serial_overhead:+.1%} serial, {worker_overhead:+.1%} on a worker "
-        f"(start-up apart; {verdict} the {TARGET_OVERHEAD:.0%} target)"
+        f"  machinery per run (the sweep's wall time outside its runs): {outside['serial']:.3f} s serial, "
+        f"{outside['1 worker']:.3f} s on a worker (start-up apart): {machinery:+.1%} of a bare run "
+        f"({verdict} the {TARGET_OVERHEAD:.0%} target)"
+    )
+    print(
+        f"  wall against bare, everything in: {serial_overhead:+.1%} serial, {worker_overhead:+.1%} "
+        "on a worker (start-up apart)"
     )
     per_core = 3600.0 / ((walls["1 worker"] - startup[1]) / n)
     print(
@@ -125,7 +148,7 @@ def main(argv=None):
     )
     if failed:
         print(f"  ({failed} runs failed: see the sweep's table)")
-    return dict(bare=bare, walls=walls, startup=startup, speedup=speedup, overhead=worker_overhead)
+    return dict(bare=bare, walls=walls, startup=startup, speedup=speedup, overhead=machinery)
 
 
 if __name__ == "__main__":

@@ -13,10 +13,12 @@ Engines: ``workers=0`` runs in this process (serial); ``workers=W`` starts a
 ``dask.distributed.LocalCluster`` of W single-threaded worker processes; ``scheduler=ADDRESS``
 connects to a running Dask cluster (``dask scheduler`` and ``dask worker ADDRESS`` by hand,
 or one from ``dask-jobqueue`` on SLURM). A killed worker's task is rescheduled by Dask; its
-row is taken once, by key. Two commands start a local cluster by hand::
+row is taken once, by key. Two commands start a local cluster by hand (the workers'
+profiler off: it samples every thread each 10 ms, 10-17 % of a run)::
 
     .venv/bin/dask scheduler --port 8786 &
-    .venv/bin/dask worker tcp://127.0.0.1:8786 --nworkers 2 --nthreads 1 &
+    DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False \\
+        .venv/bin/dask worker tcp://127.0.0.1:8786 --nworkers 2 --nthreads 1 &
     rehab-drake sweep knee-self-paced --patients 8 --scheduler tcp://127.0.0.1:8786
 
 Results under ``out``: ``metrics.parquet`` and ``metrics.csv`` (one row per run: ``key``,
@@ -41,6 +43,10 @@ import numpy as np
 import yaml
 
 from rehab_drake.population.patients import Population
+
+#: The Dask setting of the workers' statistical profiler, off in the LocalCluster a sweep
+#: starts; for workers started by hand, ``DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False``.
+WORKER_PROFILER = "distributed.worker.profile.enabled"
 
 #: Columns of every sweep table before the varied fields and the metrics.
 BASE_COLUMNS = ("key", "experiment", "index", "seed", "status", "error", "run_wall_s")
@@ -382,17 +388,21 @@ def RunSweep(
         for task in todo:
             take(RunTask(task))
     elif todo:
+        import dask
         from dask.distributed import Client, LocalCluster, as_completed
 
         cluster = None
         if scheduler is None:
-            cluster = LocalCluster(
-                n_workers=workers,
-                threads_per_worker=1,
-                processes=True,
-                dashboard_address=":0",
-                silence_logs=logging.ERROR,
-            )
+            # the workers' statistical profiler samples every thread each 10 ms: 10-17 % of
+            # a knee run's time (measured), so it is off in the cluster started here
+            with dask.config.set({WORKER_PROFILER: False}):
+                cluster = LocalCluster(
+                    n_workers=workers,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=":0",
+                    silence_logs=logging.ERROR,
+                )
         try:
             try:
                 client = Client(scheduler or cluster, timeout="30s")
