@@ -71,6 +71,7 @@ def _sweep(args) -> int:
         base=args.scenario_text,
         retry_failed=args.retry_failed,
         population=population,
+        save_results=args.save_results,
     )
     print(FormatSweepSummary(result))
     return 0
@@ -196,6 +197,11 @@ def MakeParser() -> argparse.ArgumentParser:
         help="the patients' muscle tone (default linear)",
     )
     sweep.add_argument("--retry-failed", action="store_true", help="run the failed runs of the table again")
+    sweep.add_argument(
+        "--save-results",
+        action="store_true",
+        help="save each run's results as OUT/runs/KEY.npz (the table's results_path)",
+    )
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
     sweep.set_defaults(func=_sweep)
     faults = sub.add_parser(

@@ -149,3 +149,22 @@ def test_a_killed_workers_task_is_retried_and_counted_once(tmp_path):
     assert (table.status == "ok").all()
     # the task that was running on the killed worker is in the table, once
     assert any(k in {f"run-{key}" for key in table.key} for k in killed["keys"])
+
+
+def test_results_are_saved_when_asked_and_a_missing_file_reruns_its_run(tmp_path):
+    from rehab_drake.common.results import Results
+
+    common = dict(patients=2, seed=3, base=SHORT, workers=0, out=tmp_path, progress=False, figures=False)
+    first = RunSweep("knee-self-paced", save_results=True, **common)
+    table = first.table
+    assert first.ran == 2 and (table.status == "ok").all()
+    paths = list(table.results_path)
+    assert all(p.endswith(f"{k}.npz") for p, k in zip(paths, table.key, strict=True))
+    r = Results.load(paths[0])
+    assert len(r.time) > 100 and "nu" in r  # the run's own logs
+    again = RunSweep("knee-self-paced", save_results=True, **common)
+    assert again.ran == 0
+    (tmp_path / "runs" / f"{table.key.iloc[1]}.npz").unlink()
+    third = RunSweep("knee-self-paced", save_results=True, **common)
+    assert third.ran == 1 and (tmp_path / "runs" / f"{table.key.iloc[1]}.npz").exists()
+    assert RunSweep("knee-self-paced", **common).ran == 0  # without the option: nothing to redo

@@ -71,9 +71,11 @@ class Experiment:
         main: ``main(scenario, out, record, progress) -> str``: runs the experiment, writes
             its files under ``out`` (a Path), with a meshcat recording when ``record``, and
             returns the summary to print.
-        metrics: optional ``metrics(scenario) -> dict`` of plain scalars (float, int,
-            bool): runs the experiment headless, writes nothing and returns its per-run
-            metrics. ``rehab-drake sweep`` needs it (``rehab_drake.population``).
+        metrics: optional ``metrics(scenario, results_path=None) -> dict`` of plain scalars
+            (float, int, bool): runs the experiment headless and returns its per-run
+            metrics; it writes nothing unless given ``results_path``, where it saves the
+            run's Results (``.npz``). ``rehab-drake sweep`` needs it
+            (``rehab_drake.population``).
         faults: optional FaultHooks: ``rehab-drake faults`` needs them.
     """
 

@@ -92,7 +92,9 @@ def ParseGrid(spec: str) -> GridAxis:
 
 @dc.dataclass(frozen=True)
 class SweepTask:
-    """One run, plain data only: what crosses the wire to a worker."""
+    """One run, plain data only: what crosses the wire to a worker. With ``results_dir``
+    the worker saves the run's Results as ``<results_dir>/<key>.npz`` (a folder every
+    worker can write: on a cluster, a shared file system) and the row carries its path."""
 
     key: str
     experiment: str
@@ -100,6 +102,7 @@ class SweepTask:
     seed: int
     index: int
     fields: dict
+    results_dir: str = ""  #: where to save the run's Results as <key>.npz ("": not saved)
 
 
 def _nested(field: str, value) -> dict:
@@ -224,7 +227,8 @@ def _plain(value):
 
 def RunTask(task: SweepTask) -> dict:
     """Runs one task (on a worker or here): a row with the task's fields, ``status`` "ok"
-    and the metrics, or "failed" with the error (the last traceback line and its origin)."""
+    and the metrics (and ``results_path``, the saved Results, when the task asks for them),
+    or "failed" with the error (the last traceback line and its origin)."""
     os.environ.setdefault("MPLBACKEND", "Agg")
     from rehab_drake.diagrams.registry import GetExperiment
     from rehab_drake.population.experiment_metrics import MetricsOf
@@ -236,7 +240,12 @@ def RunTask(task: SweepTask) -> dict:
     start = time.perf_counter()
     try:
         experiment = GetExperiment(task.experiment)
-        metrics = MetricsOf(experiment)(TaskScenario(task, experiment))
+        if task.results_dir:
+            path = Path(task.results_dir) / f"{task.key}.npz"
+            metrics = MetricsOf(experiment)(TaskScenario(task, experiment), results_path=path)
+            row["results_path"] = str(path)
+        else:
+            metrics = MetricsOf(experiment)(TaskScenario(task, experiment))
         row.update({name: _plain(v) for name, v in metrics.items()})
     except Exception as e:  # recorded, never lost: the sweep goes on
         where = traceback.extract_tb(e.__traceback__)[-1]
@@ -341,12 +350,15 @@ def RunSweep(
     retry_failed: bool = False,
     figures: bool = True,
     population: typing.Optional[Population] = None,
+    save_results: bool = False,
 ) -> SweepResult:
     """Runs a sweep (module docstring) and writes its table and figures under ``out``.
 
     ``grid`` holds GridAxis or their ``FIELD=a:b:n`` text. ``workers=0`` runs serially in
     this process; ``scheduler`` (an address) uses a running cluster instead of a
-    LocalCluster of ``workers`` processes."""
+    LocalCluster of ``workers`` processes. ``save_results`` saves each run's Results as
+    ``out/runs/<key>.npz`` (the table's ``results_path``); a run already in the table
+    without its file runs again."""
     from rehab_drake.diagrams.registry import GetExperiment
     from rehab_drake.population.experiment_metrics import MetricsOf
 
@@ -358,12 +370,22 @@ def RunSweep(
         raise ValueError(f"--workers must be >= 0, got {workers}")
     out = Path(out)
     tasks = BuildTasks(experiment, patients, grid, seed, base, population)
+    if save_results:
+        runs = str((out / "runs").resolve())
+        tasks = [dc.replace(t, results_dir=runs) for t in tasks]
     old = LoadSweepTable(out)
     rows = {} if old is None else {row["key"]: row for row in old.to_dict("records")}
 
     def needed(task):
         row = rows.get(task.key)
-        return row is None or (retry_failed and row.get("status") != "ok")
+        if row is None or (retry_failed and row.get("status") != "ok"):
+            return True
+        saved = row.get("results_path")
+        return (
+            bool(task.results_dir)
+            and row.get("status") == "ok"
+            and not (isinstance(saved, str) and Path(saved).exists())
+        )
 
     todo = [t for t in tasks if needed(t)]
     for task in todo:  # a retried run's old row gives way to the new one

@@ -125,14 +125,17 @@ def ProtectiveStopLine(r: Results) -> str:
     )
 
 
-def AnkleIlcRunMetrics(scenario) -> dict:
+def AnkleIlcRunMetrics(scenario, results_path=None) -> dict:
     """``Experiment.metrics`` for sweeps: runs ``scenario`` headless (no files) and returns
     the repetitions, those passed, the first wholly under the thresholds (-1 if none), the
     last repetition's peak force per degree of freedom, the command's jerk and the
-    supervisor's protective stops (0 or 1: a stop ends the session)."""
+    supervisor's protective stops (0 or 1: a stop ends the session). With ``results_path``
+    the run's Results are saved there too (``Results.save``: atomic)."""
     from rehab_drake.diagrams.ankle_ilc.run import RunAnkleIlc
 
     r = RunAnkleIlc(scenario)
+    if results_path is not None:
+        r.save(results_path)
     m = MeasureAnkleIlc(r, scenario)
     peak = np.atleast_2d(np.asarray(m.peak_force, float))
     out = dict(

@@ -172,12 +172,16 @@ def FormatEtsStops(runs: dict) -> list:
     return lines
 
 
-def EtsMarseVdcRunMetrics(scenario: EtsMarseVdcScenario) -> dict:
+def EtsMarseVdcRunMetrics(scenario: EtsMarseVdcScenario, results_path=None) -> dict:
     """``Experiment.metrics`` for sweeps: runs ``scenario`` headless (no files) and returns
-    ``MeasureEtsMarseVdc``'s named numbers (m, s) as plain floats."""
+    ``MeasureEtsMarseVdc``'s named numbers (m, s) as plain floats. With ``results_path`` the
+    run's Results are saved there too (``Results.save``: atomic)."""
     from rehab_drake.diagrams.ets_marse_vdc.run import RunEtsMarseVdc
 
-    return {k: float(v) for k, v in MeasureEtsMarseVdc(RunEtsMarseVdc(scenario), scenario).values.items()}
+    r = RunEtsMarseVdc(scenario)
+    if results_path is not None:
+        r.save(results_path)
+    return {k: float(v) for k, v in MeasureEtsMarseVdc(r, scenario).values.items()}
 
 
 # -- the protective stop and the fault matrix ---------------------------------------------------

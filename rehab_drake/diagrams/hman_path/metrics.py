@@ -130,13 +130,16 @@ def FormatHmanPathSummary(r: Results, m: HmanPathMetrics, files=()) -> str:
     return "\n".join(lines)
 
 
-def HmanPathRunMetrics(scenario: HmanPathScenario) -> dict:
+def HmanPathRunMetrics(scenario: HmanPathScenario, results_path=None) -> dict:
     """``Experiment.metrics`` for sweeps: runs ``scenario`` headless (no files) and returns
     the run's cycle averages (``HmanPathMetrics.Means``), the last cycle's mean f_ht and
-    |e_n|, the safety counts and the wall time, as plain scalars."""
+    |e_n|, the safety counts and the wall time, as plain scalars. With ``results_path`` the
+    run's Results are saved there too (``Results.save``: atomic)."""
     from rehab_drake.diagrams.hman_path.run import RunHmanPath
 
     r = RunHmanPath(scenario)
+    if results_path is not None:
+        r.save(results_path)
     m = MeasureHmanPath(r, scenario)
     out = dict(m.Means())
     out.update(

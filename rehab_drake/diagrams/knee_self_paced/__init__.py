@@ -30,15 +30,18 @@ from rehab_drake.diagrams.knee_self_paced.scenario import (
 from rehab_drake.diagrams.registry import Experiment
 
 
-def KneeSelfPacedRunMetrics(scenario: KneeSelfPacedScenario) -> dict:
+def KneeSelfPacedRunMetrics(scenario: KneeSelfPacedScenario, results_path=None) -> dict:
     """One headless run of ``scenario`` (``RunKneeSelfPaced``) as plain scalars: what a
     sweep records per run (``Experiment.metrics``). ``check_reversals`` counts the healthy
     check's reversals through the gate (-1 without the check), ``reversals`` and
-    ``attempts`` stage 3's (``MeasureKneeSelfPaced``); ``wall_s`` the run's wall time."""
+    ``attempts`` stage 3's (``MeasureKneeSelfPaced``); ``wall_s`` the run's wall time. With
+    ``results_path`` the run's Results are saved there too (``Results.save``: atomic)."""
     import time
 
     start = time.perf_counter()
     r, _, _ = RunKneeSelfPaced(scenario)
+    if results_path is not None:
+        r.save(results_path)
     m = MeasureKneeSelfPaced(r)
     return dict(
         check_reversals=int(m.check_reversals),
