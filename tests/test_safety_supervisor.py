@@ -109,6 +109,7 @@ def test_passes_the_command_through_unchanged_while_safe():
         (StopReason.SENSOR_STALE, dict(sample=[0.2, 0.0, 1.0])),
         (StopReason.FORCE_LIMIT, dict(force=[0.0, 150.0, 150.0])),  # 212 N > 0.8 * 220
         (StopReason.COMMAND_NON_FINITE, dict(command=[np.nan, 0.0])),
+        (StopReason.COMMAND_NON_FINITE, dict(velocity=[0.0, np.inf])),  # a finite pose, its rate not
         (StopReason.WORKSPACE, dict(command=[0.0, 1.2])),
         (StopReason.COMMAND_RATE, dict(command=[0.05, 0.0])),  # 5 m/s > 1 m/s
     ],

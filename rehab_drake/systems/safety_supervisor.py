@@ -48,7 +48,7 @@ class StopReason(enum.IntEnum):
     SENSOR_SATURATED = 3  #: a sample entry at or beyond ``sensor_range``
     SENSOR_STALE = 4  #: the sample unchanged for longer than ``stale_time`` (stuck, dropout)
     FORCE_LIMIT = 5  #: the force above ``stop_fraction`` of the region's limit
-    COMMAND_NON_FINITE = 6  #: the command holds NaN or infinity
+    COMMAND_NON_FINITE = 6  #: the command (or its velocity) holds NaN or infinity
     WORKSPACE = 7  #: the command outside [lower, upper]
     COMMAND_RATE = 8  #: the command moved faster than ``rate_limit``
 
@@ -173,11 +173,11 @@ class SafetySupervisor(LeafSystem):
 
     ``safe_command`` (n, or 2n [position; velocity] ``with_velocity``) is the command itself,
     the same numbers, while no stop is latched and the command lies in the step's window:
-    finite, in [lower, upper], and (with ``rate_limit``) within h rate_limit of the command
-    sent over the previous step. A command outside the window is never sent: the previous
-    one is held (velocity 0) for that step, and the next update latches the stop. So the
-    output is direct feedthrough (no delay added to the loop) and no non-finite or
-    out-of-range command reaches the plant.
+    finite (its velocity too), in [lower, upper], and (with ``rate_limit``) within
+    h rate_limit of the command sent over the previous step. A command outside the window
+    is never sent: the previous one is held (velocity 0) for that step, and the next update
+    latches the stop. So the output is direct feedthrough (no delay added to the loop)
+    and no non-finite or out-of-range command reaches the plant.
 
     Every ``time_step`` h the update reads the inputs (the values of the step just ended)
     and, running, checks in StopReason's order: the button, the sample's finiteness (and the
@@ -342,9 +342,11 @@ class SafetySupervisor(LeafSystem):
             if self._in_window(state.tolist(), q.tolist()):
                 if self._velocity is None:
                     output.SetFromVector(q)
-                else:
-                    output.SetFromVector(np.concatenate([q, self._velocity.Eval(context)]))
-                return
+                    return
+                v = self._velocity.Eval(context)
+                if math.isfinite(v.sum()):
+                    output.SetFromVector(np.concatenate([q, v]))
+                    return
             output.SetFromVector(self._held(state))
             return
         output.SetFromVector(self._ramp(context, state, mode, q))
@@ -375,7 +377,8 @@ class SafetySupervisor(LeafSystem):
             return out
         out[:n] = anchor + s * (q - anchor)
         if self._with_velocity:
-            out[n:] = ds * (q - anchor) + s * self._velocity.Eval(context)
+            v = self._velocity.Eval(context)
+            out[n:] = ds * (q - anchor) + (s * v if math.isfinite(v.sum()) else 0.0)
         return out
 
     # -- the update ------------------------------------------------------------------------
@@ -411,18 +414,26 @@ class SafetySupervisor(LeafSystem):
             state[8] = reset
         if mode == _RUNNING:
             q = self._command.Eval(context).tolist()
-            if self._in_window(state, q):  # sent as it was: the usual path
+            finite_rate = self._velocity is None or math.isfinite(self._velocity.Eval(context).sum())
+            if finite_rate and self._in_window(state, q):  # sent as it was: the usual path
                 sent = q + self._zeros  # (the ramps start from the position; held at rest)
             else:
                 sent = self._held(state).tolist()
                 if not reason:
-                    reason = self._command_reason(q)
+                    reason = self._command_reason(q) if finite_rate else StopReason.COMMAND_NON_FINITE
                 state[5] += 1
         elif mode == _RESUMING:
             q = self._command.Eval(context).tolist()
             sent = self._out.Eval(context).tolist()
             if not reason and not self._in_limits(q):
                 reason = self._command_reason(q)
+                state[5] += 1
+            elif (
+                not reason
+                and self._velocity is not None
+                and not math.isfinite(self._velocity.Eval(context).sum())
+            ):
+                reason = StopReason.COMMAND_NON_FINITE
                 state[5] += 1
         else:
             sent = None
