@@ -404,6 +404,13 @@ def MakeEtsMarseVdcDiagram(
         b.Connect(sensed, task.GetInputPort("sensor_wrench"))
         b.Connect(station.ports["body_poses"], task.GetInputPort("body_poses"))
         params = scenario.AdmittanceParams(help, "active" if experiment == "walls" else "assistive")
+        if safety and params.limit_margin < scenario.workspace_margin:
+            # the admittance saturates inside the supervisor's window (the joints' limits
+            # less workspace_margin), so a user who pushes a joint to its limit is held
+            # there without wind-up instead of tripping a workspace stop: measured, the
+            # active admittance carried the free wrist joints to their limits in the wall
+            # runs (Figs. 14-15), which stopped at 10.05 and 12.06 s with a limit margin of 0
+            params = dc.replace(params, limit_margin=scenario.workspace_margin)
         admittance = b.AddNamedSystem("admittance", JointAdmittance(kin, params, wrench_size=6))
         b.Connect(station.ports["state"], admittance.GetInputPort("state"))
         b.Connect(task.get_output_port(), admittance.GetInputPort("handle_wrench"))
