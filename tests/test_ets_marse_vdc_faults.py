@@ -263,3 +263,22 @@ def test_a_bad_safety_or_fault_setting_names_the_field(line, field):
     """(The passive square and the comparison have no sensor to inject faults into.)"""
     with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
         LoadEtsMarseVdcScenario(data=line)
+
+
+def test_with_the_supervisor_the_admittance_saturates_inside_its_window():
+    """The admittance's joint limits lie within the supervisor's (the joints' limits less
+    workspace_margin), so holding a joint at its limit is not a workspace violation; the
+    bare reproduction keeps the scenario's own margin."""
+    import dataclasses as dc
+
+    from rehab_drake.diagrams.ets_marse_vdc.diagram import MakeEtsMarseVdcDiagram
+
+    experiment = GetExperiment("ets-marse-vdc")
+    scenario = experiment.load_scenario(
+        filename=experiment.scenario_file.parent / "ets_marse_vdc_wall_mode2.yaml"
+    )
+    assert scenario.safety.enabled and scenario.workspace_margin == 0.02
+    built = MakeEtsMarseVdcDiagram(scenario)
+    assert built.admittance.params.limit_margin == scenario.workspace_margin
+    bare = dc.replace(scenario, safety=dc.replace(scenario.safety, enabled=False))
+    assert MakeEtsMarseVdcDiagram(bare).admittance.params.limit_margin == 0.0
