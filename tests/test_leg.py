@@ -385,6 +385,10 @@ def test_the_straps_damping_is_checked_against_the_plant_step_and_sized_to_the_f
     with pytest.raises(ValueError, match="strap_torque_damping"):
         _station(light, time_step=0.01)
     light.check_strap_step(0.002)  # a finer step takes it
+    from rehab_drake.diagrams.knee_self_paced import LoadKneeSelfPacedScenario
+
+    with pytest.raises(ValueError, match=r"leg.strap_torque_damping must be in \[0, 0.389\]"):
+        LoadKneeSelfPacedScenario(data="leg: {strap_torque_damping: 0.9}")  # named at load
     small = LegAnthropometry(1.5993, 60.18, "female")  # a 0.78 kg foot
     leg = dc.replace(p, **small)
     ratio = leg.strap_torque_damping * 0.01 / leg.foot_pitch_inertia()

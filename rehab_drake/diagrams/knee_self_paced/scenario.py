@@ -166,6 +166,10 @@ class KneeSelfPacedScenario:
         check_in_range("stage3_duration", self.stage3_duration, 0.0, 3600.0, "s", lo_open=True)
         check_in_range("knee_margin_deg", self.knee_margin_deg, 0.0, 90.0, "deg")
         check_in_range("workspace_margin", self.workspace_margin, 0.0, 0.1, "m")
+        try:  # the strap against the plant's step, at load rather than at build
+            self.leg.check_strap_step(plant_step)
+        except ValueError as e:
+            raise ValueError(f"leg.{e}") from None
         for k, fault in enumerate(self.faults):
             if any(c > 5 for c in fault.channels):
                 raise ValueError(
