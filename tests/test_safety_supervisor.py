@@ -173,3 +173,33 @@ def test_reset_while_the_fault_persists_latches_again():
     assert b.reason == StopReason.FORCE_LIMIT
     b.step(3, reset=1.0)
     assert b.reason == StopReason.FORCE_LIMIT and b.sup.GetResetCount(b.ctx) == 1
+
+
+@pytest.mark.parametrize(
+    "press, reset, expected",
+    [
+        (None, None, [(0.0, 0, 0), (5.0, 0, 0)]),
+        (1.0, None, [(0.99, 0, 0), (1.0, 1, 0), (5.0, 1, 0)]),
+        (0.0, None, [(0.0, 1, 0), (5.0, 1, 0)]),
+        (1.0, 2.0, [(0.99, 0, 0), (1.5, 1, 0), (1.96, 0, 0), (2.0, 0, 1), (5.0, 0, 1)]),
+        (0.0, 2.0, [(0.0, 1, 0), (1.96, 0, 0), (2.0, 0, 1)]),
+    ],
+)
+def test_scripted_buttons_press_hold_release_before_the_reset(press, reset, expected):
+    from pydrake.systems.framework import DiagramBuilder
+
+    from rehab_drake.systems.safety_supervisor import AddSafetyButtons
+
+    b = DiagramBuilder()
+    sup = b.AddSystem(SafetySupervisor(SafetySupervisorParams(), [-1.0], [1.0], force_size=1, sample_size=1))
+    button, reset_source = AddSafetyButtons(b, sup, press, reset)
+    diagram = b.Build()
+    context = diagram.CreateDefaultContext()
+    for t, pressed, resetting in expected:
+        context.SetTime(t)
+        assert button.get_output_port().Eval(button.GetMyContextFromRoot(context))[0] == pressed, t
+        assert (
+            reset_source.get_output_port().Eval(reset_source.GetMyContextFromRoot(context))[0] == resetting
+        ), t
+    with pytest.raises(ValueError, match="reset_time must come more than 0.05 s after press_time"):
+        AddSafetyButtons(DiagramBuilder(), sup, 1.0, 1.02)

@@ -19,7 +19,7 @@ from rehab_drake.common.validation import (
     check_time_step,
 )
 
-__all__ = ["FAULT_TYPES", "AddSensorFaults", "SensorFault", "SensorFaultInjector"]
+__all__ = ["FAULT_TYPES", "AddSensorFaults", "FaultRow", "SensorFault", "SensorFaultInjector"]
 
 #: The fault types and what ``magnitude`` means for each (in the signal's units).
 FAULT_TYPES = {
@@ -213,3 +213,15 @@ def AddSensorFaults(
     injector = builder.AddNamedSystem(name, SensorFaultInjector(port.size(), faults, time_step, seed))
     builder.Connect(port, injector.get_input_port())
     return injector.get_output_port()
+
+
+def FaultRow(fault_type: str, onset: float, table: dict) -> tuple:
+    """The faults of one row of a fault matrix (an experiment's ``FaultHooks.fault``):
+    ``table`` maps each fault type to the keyword arguments of its SensorFault, onset apart
+    (a dict), or of several injected together (a tuple of dicts: a noise burst on the forces
+    and another on the moments). ValueError naming the table's types for any other."""
+    if fault_type not in table:
+        raise ValueError(f"fault type must be one of {', '.join(table)}, got {fault_type!r}")
+    specs = table[fault_type]
+    specs = (specs,) if isinstance(specs, dict) else tuple(specs)
+    return tuple(SensorFault(type=fault_type, onset=float(onset), **kwargs) for kwargs in specs)

@@ -22,6 +22,7 @@ from rehab_drake.common.validation import (
 
 __all__ = [
     "BODY_REGION_LIMITS",
+    "AddSafetyButtons",
     "SafetyStatusDisplay",
     "SafetySupervisor",
     "SafetySupervisorParams",
@@ -571,3 +572,51 @@ class SafetyStatusDisplay(LeafSystem):
         self._meshcat.SetProperty(self._paths[self._shown], "visible", False, t)
         self._meshcat.SetProperty(self._paths[key], "visible", True, t)
         self._shown = key
+
+
+def AddSafetyButtons(
+    builder,
+    supervisor: SafetySupervisor,
+    press_time: typing.Optional[float] = None,
+    reset_time: typing.Optional[float] = None,
+    button_name: str = "emergency_button",
+):
+    """Drives ``supervisor``'s ``button`` and ``reset`` inputs from C++ sources (a test's or
+    a fault matrix's scripted operator): the button (named ``button_name``) pressed from
+    ``press_time`` s on (<= 0: from the start; None: never) and held, or, with a
+    ``reset_time``, released 0.05 s before it (a reset is read only on its rising edge once
+    the button is up); the reset ("safety_reset") pressed at ``reset_time`` (None: never).
+    Returns (button, reset), the two source systems."""
+    from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
+    from pydrake.trajectories import PiecewisePolynomial
+
+    def Steps(name, times, values):
+        if times is None:
+            return builder.AddNamedSystem(name, ConstantVectorSource(values))
+        return builder.AddNamedSystem(
+            name, TrajectorySource(PiecewisePolynomial.ZeroOrderHold(times, [values]))
+        )
+
+    if press_time is not None and reset_time is not None and not reset_time > press_time + 0.05:
+        raise ValueError(
+            f"reset_time must come more than 0.05 s after press_time, got {reset_time} and {press_time}"
+        )
+    if press_time is None:
+        times, values = None, [0.0]
+    elif reset_time is None:
+        t = float(press_time)
+        times, values = (None, [1.0]) if t <= 0.0 else ([0.0, t, t + 1.0], [0.0, 1.0, 1.0])
+    else:
+        t, release = float(press_time), float(reset_time) - 0.05
+        if t <= 0.0:
+            times, values = [0.0, release, release + 1.0], [1.0, 0.0, 0.0]
+        else:
+            times, values = [0.0, t, release, release + 1.0], [0.0, 1.0, 0.0, 0.0]
+    button = Steps(button_name, times, values)
+    if reset_time is None:
+        reset = Steps("safety_reset", None, [0.0])
+    else:
+        reset = Steps("safety_reset", [0.0, float(reset_time), float(reset_time) + 1.0], [0.0, 1.0, 1.0])
+    builder.Connect(button.get_output_port(), supervisor.GetInputPort("button"))
+    builder.Connect(reset.get_output_port(), supervisor.GetInputPort("reset"))
+    return button, reset

@@ -23,7 +23,6 @@ from pydrake.symbolic import Variable
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import (
     Adder,
-    ConstantVectorSource,
     Demultiplexer,
     MatrixGain,
     Multiplexer,
@@ -47,7 +46,7 @@ from rehab_drake.systems import (
 )
 from rehab_drake.systems.fault_injection import AddSensorFaults, SensorFaultInjector
 from rehab_drake.systems.force_sensing import AddForceTorqueSensor
-from rehab_drake.systems.safety_supervisor import SafetyStatusDisplay, SafetySupervisor
+from rehab_drake.systems.safety_supervisor import AddSafetyButtons, SafetyStatusDisplay, SafetySupervisor
 from rehab_drake.systems.workspace_command import Ankle3PrsWorkspaceCommand
 
 #: The force per degree of freedom [f_z, m_beta, m_gamma] that the robot exerts on the
@@ -319,17 +318,7 @@ def _AddSupervisor(b, scenario, station, wrench, position, velocity, rest, emerg
     b.Connect(wrench, supervisor.GetInputPort("sample"))
     b.Connect(position, supervisor.GetInputPort("command"))
     b.Connect(velocity, supervisor.GetInputPort("command_velocity"))
-    if emergency_button_time is None:
-        button = b.AddNamedSystem("protective_stop_button", ConstantVectorSource([0.0]))
-    else:
-        t = float(emergency_button_time)
-        button = b.AddNamedSystem(
-            "protective_stop_button",
-            TrajectorySource(PiecewisePolynomial.ZeroOrderHold([0.0, t, t + 1.0], [[0.0, 1.0, 1.0]])),
-        )
-    b.Connect(button.get_output_port(), supervisor.GetInputPort("button"))
-    reset = b.AddNamedSystem("safety_reset", ConstantVectorSource([0.0]))
-    b.Connect(reset.get_output_port(), supervisor.GetInputPort("reset"))
+    AddSafetyButtons(b, supervisor, emergency_button_time, button_name="protective_stop_button")
     return supervisor
 
 

@@ -20,7 +20,7 @@ from rehab_drake.diagrams.ankle_ilc.diagram import (
 )
 from rehab_drake.diagrams.ankle_ilc.scenario import AnkleIlcScenario, LoadAnkleIlcScenario
 from rehab_drake.models.ankle_3prs.kinematics import PRISMATIC_JOINTS, PlatformPoseFromPlant
-from rehab_drake.systems.fault_injection import SensorFault
+from rehab_drake.systems.fault_injection import FaultRow
 from rehab_drake.systems.safety_supervisor import StopReason
 
 #: s the run goes on after the ramp to rest of a protective stop (``safety.rest_time``)
@@ -239,20 +239,17 @@ def AnkleIlcSensorFault(fault_type: str, onset: float):
         "dropout": dict(duration=2.0),
         "stuck": dict(duration=2.0, magnitude=0.0),
         "spike": dict(duration=0.05, magnitude=300.0, channels=(5,)),
-        "saturation": dict(duration=3.0, magnitude=4.0, channels=forces),
+        "saturation": (
+            dict(duration=3.0, magnitude=4.0, channels=forces),
+            dict(duration=3.0, magnitude=1.0, channels=moments),
+        ),
         "bias_drift": dict(duration=5.0, magnitude=100.0, channels=(5,)),
-        "noise_burst": dict(duration=1.0, magnitude=30.0, channels=forces),
+        "noise_burst": (
+            dict(duration=1.0, magnitude=30.0, channels=forces),
+            dict(duration=1.0, magnitude=3.0, channels=moments),
+        ),
     }
-    if fault_type not in table:
-        raise ValueError(f"fault type must be one of {', '.join(table)}, got {fault_type!r}")
-    faults = [SensorFault(type=fault_type, onset=onset, **table[fault_type])]
-    on_moments = {
-        "saturation": dict(duration=3.0, magnitude=1.0),
-        "noise_burst": dict(duration=1.0, magnitude=3.0),
-    }
-    if fault_type in on_moments:
-        faults.append(SensorFault(type=fault_type, onset=onset, channels=moments, **on_moments[fault_type]))
-    return tuple(faults)
+    return FaultRow(fault_type, onset, table)
 
 
 def AnkleIlcFaultOnsets(r) -> list:

@@ -289,7 +289,7 @@ def AnkleSensorFault(fault_type: str, onset: float):
     axis) leaves the stop force, 104 N, 13 standard deviations of its norm above the norm's
     mean (16 N), so it does not stop the robot; its moment part (1 N m) is far outside the
     healthy band early in the exercise, so the gate reacts to it."""
-    from rehab_drake.systems.fault_injection import SensorFault
+    from rehab_drake.systems.fault_injection import FaultRow
 
     moments, forces = (0, 1, 2), (3, 4, 5)
     table = {
@@ -299,16 +299,12 @@ def AnkleSensorFault(fault_type: str, onset: float):
         "spike": dict(duration=0.05, magnitude=300.0, channels=(5,)),
         "saturation": dict(duration=3.0, magnitude=0.3, channels=moments),
         "bias_drift": dict(duration=5.0, magnitude=100.0, channels=(5,)),
-        "noise_burst": dict(duration=1.0, magnitude=10.0, channels=forces),
+        "noise_burst": (
+            dict(duration=1.0, magnitude=10.0, channels=forces),
+            dict(duration=1.0, magnitude=1.0, channels=moments),
+        ),
     }
-    if fault_type not in table:
-        raise ValueError(f"fault type must be one of {', '.join(table)}, got {fault_type!r}")
-    faults = [SensorFault(type=fault_type, onset=onset, **table[fault_type])]
-    if fault_type == "noise_burst":
-        faults.append(
-            SensorFault(type=fault_type, onset=onset, duration=1.0, magnitude=1.0, channels=moments)
-        )
-    return tuple(faults)
+    return FaultRow(fault_type, onset, table)
 
 
 def AnkleFaultOnsets(r) -> list:

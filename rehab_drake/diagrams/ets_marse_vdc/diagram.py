@@ -52,7 +52,7 @@ from rehab_drake.models.ets_marse.exercises import REST_POSTURE, MakeSquareJoint
 from rehab_drake.systems.fault_injection import AddSensorFaults
 from rehab_drake.systems.joint_admittance import JointAdmittance
 from rehab_drake.systems.joint_control import AddJointPid
-from rehab_drake.systems.safety_supervisor import SafetyStatusDisplay, SafetySupervisor
+from rehab_drake.systems.safety_supervisor import AddSafetyButtons, SafetyStatusDisplay, SafetySupervisor
 from rehab_drake.systems.vdc import VirtualDecompositionController
 from rehab_drake.systems.virtual_wall import PHASE_FREE, VirtualWalls
 
@@ -496,8 +496,6 @@ def _AddSupervisor(b, scenario, kin, desired, force, sensed, q0, emergency_butto
     watching the user's force at the grip (TaskWrench's force part, ``force``) and the (possibly
     faulty) raw reading ``sensed``; without (passive, comparison) the command and the button
     only (a zero force, no sensor checks)."""
-    from pydrake.systems.primitives import TrajectorySource
-    from pydrake.trajectories import PiecewisePolynomial
 
     params = scenario.safety
     if force is None:
@@ -524,19 +522,7 @@ def _AddSupervisor(b, scenario, kin, desired, force, sensed, q0, emergency_butto
     b.Connect(split.get_output_port(1), supervisor.GetInputPort("command_velocity"))
     b.Connect(force, supervisor.GetInputPort("force"))
     b.Connect(sensed, supervisor.GetInputPort("sample"))
-    if emergency_button_time is None:
-        button = b.AddNamedSystem("emergency_button", ConstantVectorSource([0.0]))
-    elif emergency_button_time <= 0.0:
-        button = b.AddNamedSystem("emergency_button", ConstantVectorSource([1.0]))
-    else:
-        t = float(emergency_button_time)
-        button = b.AddNamedSystem(
-            "emergency_button",
-            TrajectorySource(PiecewisePolynomial.ZeroOrderHold([0.0, t, t + 1.0], [[0.0, 1.0, 1.0]])),
-        )
-    b.Connect(button.get_output_port(), supervisor.GetInputPort("button"))
-    reset = b.AddNamedSystem("safety_reset", ConstantVectorSource([0.0]))
-    b.Connect(reset.get_output_port(), supervisor.GetInputPort("reset"))
+    AddSafetyButtons(b, supervisor, emergency_button_time)
     return supervisor
 
 

@@ -241,7 +241,7 @@ def EtsSensorFault(fault_type: str, onset: float):
     forces clipped at 5 N for 1 s (a sensor whose range is below the user's 10 N push); a
     bias drifting at 100 N/s on Fz for 1.5 s; a 1 s burst of 10 N (1 N m) noise, the size of
     the user's own push."""
-    from rehab_drake.systems.fault_injection import SensorFault
+    from rehab_drake.systems.fault_injection import FaultRow
 
     forces = (3, 4, 5)
     table = {
@@ -251,16 +251,12 @@ def EtsSensorFault(fault_type: str, onset: float):
         "spike": dict(duration=0.02, magnitude=300.0, channels=(5,)),
         "saturation": dict(duration=1.0, magnitude=5.0, channels=forces),
         "bias_drift": dict(duration=1.5, magnitude=100.0, channels=(5,)),
-        "noise_burst": dict(duration=1.0, magnitude=10.0, channels=forces),
+        "noise_burst": (
+            dict(duration=1.0, magnitude=10.0, channels=forces),
+            dict(duration=1.0, magnitude=1.0, channels=(0, 1, 2)),
+        ),
     }
-    if fault_type not in table:
-        raise ValueError(f"fault type must be one of {', '.join(table)}, got {fault_type!r}")
-    faults = [SensorFault(type=fault_type, onset=onset, **table[fault_type])]
-    if fault_type == "noise_burst":
-        faults.append(
-            SensorFault(type=fault_type, onset=onset, duration=1.0, magnitude=1.0, channels=(0, 1, 2))
-        )
-    return tuple(faults)
+    return FaultRow(fault_type, onset, table)
 
 
 def EtsFaultOnsets(r) -> list:

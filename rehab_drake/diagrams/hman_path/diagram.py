@@ -33,7 +33,6 @@ import numpy as np
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import (
     Adder,
-    ConstantVectorSource,
     Demultiplexer,
     MatrixGain,
     Multiplexer,
@@ -48,7 +47,7 @@ from rehab_drake.diagrams.stations import AddHmanStation
 from rehab_drake.models.hman.kinematics import JOINT_NAMES
 from rehab_drake.systems import AdaptiveImpedanceController, CirclePath, PathFrame, PathTrajectoryLearner
 from rehab_drake.systems.fault_injection import AddSensorFaults
-from rehab_drake.systems.safety_supervisor import SafetyStatusDisplay, SafetySupervisor
+from rehab_drake.systems.safety_supervisor import AddSafetyButtons, SafetyStatusDisplay, SafetySupervisor
 
 
 @dc.dataclass
@@ -192,7 +191,7 @@ def MakeHmanPathDiagram(
         guard = b.AddNamedSystem("guarded_force_split", Demultiplexer([2, 2]))
         b.Connect(layer.GetOutputPort("guarded_force"), guard.get_input_port())
         force_for_feedforward, force_for_learner = guard.get_output_port(0), guard.get_output_port(1)
-        _AddButtons(b, supervisor, emergency_button_time, reset_time)
+        AddSafetyButtons(b, supervisor, emergency_button_time, reset_time)
     # R, e and e_dot, read every step, from PathFrame's one combined port (one call into
     # Python a step instead of three), split in C++
     split = b.AddNamedSystem("path_frame_split", Demultiplexer([4, 2, 2]))
@@ -330,31 +329,6 @@ def MakeHmanPathDiagram(
     return HmanPathDiagram(
         b.Build(), station, frame, controller, learner, path, log, supervisor, layer, (lower, upper)
     )
-
-
-def _AddButtons(b, supervisor, emergency_button_time, reset_time):
-    """The supervisor's emergency button (pressed at ``emergency_button_time`` and held, or
-    released 0.05 s before ``reset_time``) and its reset (pressed at ``reset_time``)."""
-    from pydrake.trajectories import PiecewisePolynomial
-
-    def Steps(name, times, values):
-        if times is None:
-            return b.AddNamedSystem(name, ConstantVectorSource([0.0]))
-        return b.AddNamedSystem(name, TrajectorySource(PiecewisePolynomial.ZeroOrderHold(times, [values])))
-
-    if emergency_button_time is None:
-        button = Steps("emergency_button", None, None)
-    else:
-        t = float(emergency_button_time)
-        if reset_time is None:
-            button = Steps("emergency_button", [0.0, t, t + 1.0], [0.0, 1.0, 1.0])
-        else:
-            release = float(reset_time) - 0.05
-            button = Steps("emergency_button", [0.0, t, release, release + 1.0], [0.0, 1.0, 0.0, 0.0])
-    times = None if reset_time is None else [0.0, float(reset_time), float(reset_time) + 1.0]
-    reset = Steps("safety_reset", times, [0.0, 1.0, 1.0])
-    b.Connect(button.get_output_port(), supervisor.GetInputPort("button"))
-    b.Connect(reset.get_output_port(), supervisor.GetInputPort("reset"))
 
 
 def _LightPosition(plant, robot):

@@ -178,7 +178,7 @@ def HmanSensorFault(fault_type: str, onset: float):
     at 1 N for 2 s (a sensor whose range is too small for the task: the assistive mode's
     -2 N cannot be read), a bias drifting at 100 N/s on x for 2 s (the stop force, 112 N,
     within 1.2 s) and a 1 s burst of 30 N noise on both axes."""
-    from rehab_drake.systems.fault_injection import SensorFault
+    from rehab_drake.systems.fault_injection import FaultRow
 
     table = {
         "nan": dict(duration=0.5),
@@ -189,9 +189,7 @@ def HmanSensorFault(fault_type: str, onset: float):
         "bias_drift": dict(duration=2.0, magnitude=100.0, channels=(0,)),
         "noise_burst": dict(duration=1.0, magnitude=30.0),
     }
-    if fault_type not in table:
-        raise ValueError(f"fault type must be one of {', '.join(table)}, got {fault_type!r}")
-    return (SensorFault(type=fault_type, onset=float(onset), **table[fault_type]),)
+    return FaultRow(fault_type, onset, table)
 
 
 def HmanFaultOnsets(r) -> list:

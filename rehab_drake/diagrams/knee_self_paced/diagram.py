@@ -24,7 +24,7 @@ from rehab_drake.models.lower_limb_pr4.exercises import KneeExtensionPath
 from rehab_drake.systems import GmrZScoreGate, RepresentativeForce, ReversibleDmp
 from rehab_drake.systems.fault_injection import AddSensorFaults
 from rehab_drake.systems.joint_control import AddJointPid
-from rehab_drake.systems.safety_supervisor import SafetyStatusDisplay, SafetySupervisor
+from rehab_drake.systems.safety_supervisor import AddSafetyButtons, SafetyStatusDisplay, SafetySupervisor
 
 
 @dc.dataclass
@@ -172,8 +172,6 @@ def KneeCommandLimits(scenario: KneeSelfPacedScenario, station):
 def _AddSupervisor(b, scenario, station, sensed, position, velocity, emergency_button_time):
     """The SafetySupervisor on the RDMP's command, watching the sensed wrench (its force
     part's norm against the region's limit, the whole sample's freshness)."""
-    from pydrake.systems.primitives import TrajectorySource
-    from pydrake.trajectories import PiecewisePolynomial
 
     params = scenario.safety
     if not any(scenario.sensor.noise_std):
@@ -189,17 +187,7 @@ def _AddSupervisor(b, scenario, station, sensed, position, velocity, emergency_b
     b.Connect(sensed, supervisor.GetInputPort("sample"))
     b.Connect(position, supervisor.GetInputPort("command"))
     b.Connect(velocity, supervisor.GetInputPort("command_velocity"))
-    if emergency_button_time is None:
-        button = b.AddNamedSystem("emergency_button", ConstantVectorSource([0.0]))
-    else:
-        t = float(emergency_button_time)
-        button = b.AddNamedSystem(
-            "emergency_button",
-            TrajectorySource(PiecewisePolynomial.ZeroOrderHold([0.0, t, t + 1.0], [[0.0, 1.0, 1.0]])),
-        )
-    b.Connect(button.get_output_port(), supervisor.GetInputPort("button"))
-    reset = b.AddNamedSystem("safety_reset", ConstantVectorSource([0.0]))
-    b.Connect(reset.get_output_port(), supervisor.GetInputPort("reset"))
+    AddSafetyButtons(b, supervisor, emergency_button_time)
     return supervisor
 
 

@@ -404,7 +404,7 @@ def KneeSensorFault(fault_type: str, onset: float):
     (every channel), a 300 N spike on Fz for 50 ms, the forces clipped at 10 N for 3 s (a
     sensor whose range is too small for the task), a bias drifting at 100 N/s on Fz for
     5 s, and a 1 s burst of 30 N (3 N m) noise."""
-    from rehab_drake.systems.fault_injection import SensorFault
+    from rehab_drake.systems.fault_injection import FaultRow
 
     forces = (3, 4, 5)
     table = {
@@ -414,16 +414,12 @@ def KneeSensorFault(fault_type: str, onset: float):
         "spike": dict(duration=0.05, magnitude=300.0, channels=(5,)),
         "saturation": dict(duration=3.0, magnitude=10.0, channels=forces),
         "bias_drift": dict(duration=5.0, magnitude=100.0, channels=(5,)),
-        "noise_burst": dict(duration=1.0, magnitude=30.0, channels=forces),
+        "noise_burst": (
+            dict(duration=1.0, magnitude=30.0, channels=forces),
+            dict(duration=1.0, magnitude=3.0, channels=(0, 1, 2)),
+        ),
     }
-    if fault_type not in table:
-        raise ValueError(f"fault type must be one of {', '.join(table)}, got {fault_type!r}")
-    faults = [SensorFault(type=fault_type, onset=onset, **table[fault_type])]
-    if fault_type == "noise_burst":
-        faults.append(
-            SensorFault(type=fault_type, onset=onset, duration=1.0, magnitude=3.0, channels=(0, 1, 2))
-        )
-    return tuple(faults)
+    return FaultRow(fault_type, onset, table)
 
 
 def KneeFaultOnsets(r) -> list:
