@@ -218,3 +218,52 @@ def test_trial_study_writes_figs_10_to_13_and_the_anova(tmp_path):
     assert len(rows) == 6 and float(rows[0]["tangential_force"]) == pytest.approx(
         study.rows[0]["tangential_force"]
     )
+
+
+@pytest.fixture(scope="module")
+def drawn():
+    """The diagram built with a Meshcat (nothing simulated): what the recording starts from."""
+    from rehab_drake.common.visualization import MakeMeshcat
+    from rehab_drake.diagrams.hman_path.diagram import MakeHmanPathDiagram
+
+    scenario = LoadHmanPathScenario(data="cycles: 2")
+    meshcat = MakeMeshcat()
+    return scenario, meshcat, MakeHmanPathDiagram(scenario, meshcat=meshcat)
+
+
+def test_the_recording_draws_the_desired_path_where_the_grip_should_go(drawn):
+    from rehab_drake.common.visualization import MakeMeshcat
+    from rehab_drake.diagrams.hman_path.diagram import DESIRED_PATH, DrawDesiredPath
+
+    scenario, meshcat, built = drawn
+    assert meshcat.HasPath(DESIRED_PATH)
+    # the line's points: eq. 25's circle (A = 10 cm about X = (A, 0)) at the grip centre's
+    # height, one whole cycle (closed)
+    points = DrawDesiredPath(MakeMeshcat(), built.path, built.station.kinematics.p_WOrigin, scenario.period)
+    origin = built.station.kinematics.p_WOrigin
+    centre = origin + [scenario.amplitude, 0.0, 0.0]
+    assert points.shape[0] == 3 and points.shape[1] > 100
+    np.testing.assert_allclose(points[2], origin[2], atol=1e-12)
+    radius = np.linalg.norm(points[:2] - centre[:2, None], axis=0)
+    np.testing.assert_allclose(radius, scenario.amplitude, atol=1e-6)
+    np.testing.assert_allclose(points[:, 0], origin, atol=1e-9)
+    np.testing.assert_allclose(points[:, -1], origin, atol=1e-6)
+
+
+def test_the_safety_light_sits_in_the_handles_workspace_near_the_user(drawn):
+    from rehab_drake.diagrams.hman_path.diagram import SafetyLightPosition
+    from rehab_drake.models.hman.kinematics import TABLE_HEIGHT, X_LIMITS, Y_LIMITS
+
+    scenario, meshcat, built = drawn
+    assert meshcat.HasPath("/safety/running")
+    station = built.station
+    origin = station.kinematics.p_WOrigin
+    p = SafetyLightPosition(station)
+    # over the handle's travel (the joints' limits), above the table, no higher than the grip
+    assert X_LIMITS[0] <= p[0] - origin[0] <= X_LIMITS[1] and Y_LIMITS[0] <= p[1] - origin[1] <= Y_LIMITS[1]
+    assert TABLE_HEIGHT < p[2] <= origin[2] + 1e-9
+    # nearer the seated user (at -x) than the circle's centre, clear of the circle, and on the
+    # user's left: away from the right arm (its shoulder on the -y side)
+    assert p[0] < origin[0] + scenario.amplitude
+    assert np.linalg.norm(p[:2] - origin[:2] - [scenario.amplitude, 0.0]) > scenario.amplitude + 0.05
+    assert p[1] > station.body.p_WShoulder("right")[1]

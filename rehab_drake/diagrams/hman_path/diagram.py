@@ -30,6 +30,7 @@ import dataclasses as dc
 import typing
 
 import numpy as np
+from pydrake.geometry import Rgba
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import (
     Adder,
@@ -65,6 +66,11 @@ class HmanPathDiagram:
     supervisor: typing.Optional[SafetySupervisor] = None
     stop_layer: typing.Optional[HmanStopLayer] = None
     workspace: tuple = ()  # (lower, upper) of the reference, m
+
+
+#: The meshcat path of the desired path's line (``DrawDesiredPath``) and its colour.
+DESIRED_PATH = "/desired_path"
+DESIRED_PATH_RGBA = Rgba(0.95, 0.8, 0.1, 1.0)
 
 
 def StateSelector(plant, robot) -> np.ndarray:
@@ -114,8 +120,9 @@ def MakeHmanPathDiagram(
     With ``scenario.safety.enabled`` (the default) the supervisor and HmanStopLayer join the
     loop (see the module); ``emergency_button_time`` (s) presses its emergency button then,
     held to the end, or, with ``reset_time`` (s, later), released 0.05 s before a reset at
-    ``reset_time``. With ``meshcat`` the supervisor's state is a light above the table
-    (green running, red on a stop, named after its reason)."""
+    ``reset_time``. With ``meshcat`` the desired path is drawn (``DrawDesiredPath``) and the
+    supervisor's state is a light beside the handle's workspace (``SafetyLightPosition``;
+    green running, red on a stop, named after its reason)."""
     scenario = copy.deepcopy(scenario)
     safety = scenario.safety.enabled
     if not safety and emergency_button_time is not None:
@@ -313,13 +320,15 @@ def MakeHmanPathDiagram(
         from rehab_drake.common.visualization import ApplyVisualization
 
         ApplyVisualization(b, meshcat, scenario.visualization, plant, station.scene_graph, station.drawings)
+        # static (drawn now, before the recording starts): in every frame of it
+        DrawDesiredPath(meshcat, path, station.kinematics.p_WOrigin, 2 * np.pi / omega)
         if supervisor is not None:
             display = b.AddNamedSystem(
                 "safety_display",
                 SafetyStatusDisplay(
                     meshcat,
                     supervisor.status_size,
-                    _LightPosition(plant, robot),
+                    SafetyLightPosition(station),
                     scenario.visualization.publish_period,
                     radius=0.02,
                 ),
@@ -331,7 +340,26 @@ def MakeHmanPathDiagram(
     )
 
 
-def _LightPosition(plant, robot):
-    """Where the safety light hangs: above the table, beyond the circle's far side."""
-    frame = plant.GetFrameByName("handle_point", robot)
-    return frame.CalcPoseInWorld(plant.CreateDefaultContext()).translation() + np.array([0.1, 0.2, 0.25])
+def DrawDesiredPath(meshcat, path, p_WOrigin, period: float, points: int = 201) -> np.ndarray:
+    """Draws the robot's desired path, ``path`` (plane coordinates X_od, 2 rows: the circle of
+    eq. 25) sampled at ``points`` times over one cycle (``period`` s from its start), as a
+    static line at ``DESIRED_PATH`` in ``meshcat``: in the world at the grip centre's height,
+    X = 0 at ``p_WOrigin`` (``HmanKinematics.p_WOrigin``), where the handle should go.
+    Returns the line's points (3, points), world frame, m."""
+    t = path.start_time() + np.linspace(0.0, period, points)
+    X = path.vector_values(list(t))
+    vertices = np.asarray(p_WOrigin, float).reshape(3, 1) + np.vstack([X, np.zeros((1, points))])
+    meshcat.SetLine(DESIRED_PATH, vertices, 3.0, DESIRED_PATH_RGBA)
+    return vertices
+
+
+def SafetyLightPosition(station) -> np.ndarray:
+    """Where the safety light sits (world, m): level with the grip centre, at the corner of
+    the handle's travel (the x, y joints' limits) nearest the user, on the user's left. The
+    user sits at -x facing +x and holds the handle with the right hand (on -y): the corner
+    (x lower, y upper) is in front of the user, beside the circle and clear of the arm, and
+    the handle reaches it only at both joints' limits."""
+    plant, robot = station.plant, station.robot
+    x, y = (plant.GetJointByName(name, robot) for name in JOINT_NAMES)
+    corner = np.array([x.position_lower_limits()[0], y.position_upper_limits()[0], 0.0])
+    return station.kinematics.p_WOrigin + corner
