@@ -16,7 +16,7 @@ from rehab_drake.diagrams.ets_marse_vdc import (
     RunEtsMarseVdc,
     RunEtsMarseVdcOnce,
 )
-from rehab_drake.diagrams.ets_marse_vdc.diagram import SupervisedAcceleration
+from rehab_drake.diagrams.ets_marse_vdc.diagram import ADMITTANCE_LIMIT_DECELERATION, SupervisedAcceleration
 from rehab_drake.diagrams.ets_marse_vdc.metrics import MeasureEtsFaultTrial
 from rehab_drake.diagrams.ets_marse_vdc.run import EtsFaultScenario, RunEtsFaultTrial
 from rehab_drake.diagrams.faults import FAULT_RECORD_FIELDS, FormatFaultMatrix, RunFaultMatrix
@@ -280,5 +280,73 @@ def test_with_the_supervisor_the_admittance_saturates_inside_its_window():
     assert scenario.safety.enabled and scenario.workspace_margin == 0.02
     built = MakeEtsMarseVdcDiagram(scenario)
     assert built.admittance.params.limit_margin == scenario.workspace_margin
+    assert built.admittance.params.limit_deceleration == ADMITTANCE_LIMIT_DECELERATION
     bare = dc.replace(scenario, safety=dc.replace(scenario.safety, enabled=False))
-    assert MakeEtsMarseVdcDiagram(bare).admittance.params.limit_margin == 0.0
+    bare_params = MakeEtsMarseVdcDiagram(bare).admittance.params
+    assert bare_params.limit_margin == 0.0 and bare_params.limit_deceleration is None
+
+
+def test_fig14_goes_past_joint_3s_limit_without_a_protective_stop():
+    """The packaged Fig. 14 run (wall mode 1) to 10.4 s: on the way to line_end joint 3
+    reaches its limit (at about 10.1 s). Stopped dead there it swung wrist joint 5 to 2 rad/s
+    and the supervisor stopped the run at 10.17 s (command_rate); braked softly onto it, the
+    run goes on (measured: the fastest command after 9.9 s 0.58 rad/s, the run's 0.88)."""
+    scenario = LoadEtsMarseVdcScenario(VARIANTS["fig14"], data="duration: 10.4\nlog_period: 0.001")
+    r = RunEtsMarseVdcOnce(scenario)
+    assert r.meta["safety_stops"] == 0 and r.meta["safety_reason"] == "none", r.meta
+    # the situation is reached: joint 3's command braked onto its limit and held there
+    assert r.meta["admittance_brake_steps"] > 0 and r.meta["admittance_limit_steps"] > 0
+    late = r["time"] > 9.9
+    assert r["command"][late, 2].min() == pytest.approx(r["command_lower"][2], abs=1e-12)
+    rate = np.abs(np.diff(r["command"][:, :7], axis=0)) / np.diff(r["time"])[:, None]
+    assert rate[late[1:]].max() < 1.0 and rate.max() < 0.9 * scenario.safety.rate_limit
+    # the paper's behaviour before it: held at the wall (within the VDC's 5.6 mm), released
+    held = (r["time"] > 2.0) & (r["time"] < 6.0)
+    assert np.all(r["phase"][held] == 1) and 0 < r["wall_distance"][held].max() < 8e-3
+    assert r["wall_distance"][r["time"] > 8.0].max() < -0.05  # back inside, 5 cm or more
+
+
+def test_the_wall_test_draws_its_wall_and_path():
+    """DrawWallTest: the wall's pane lies on the wall's plane (in the world, through link_0's
+    pose) beside the line, the path's rod and end spheres on the line."""
+    from pydrake.geometry import Box, Cylinder
+    from pydrake.systems.framework import DiagramBuilder
+
+    from rehab_drake.diagrams.ets_marse_vdc.diagram import DrawWallTest
+    from rehab_drake.diagrams.stations import AddEtsMarseStation
+
+    class Recorder:
+        def __init__(self):
+            self.objects, self.poses = {}, {}
+
+        def SetObject(self, path, shape, rgba):
+            self.objects[path] = (shape, rgba)
+
+        def SetTransform(self, path, X):
+            self.poses[path] = X
+
+    station = AddEtsMarseStation(DiagramBuilder(), LoadEtsMarseVdcScenario().plant_config)
+    plant, robot = station.plant, station.robot
+    walls = LoadEtsMarseVdcScenario(VARIANTS["fig14"]).walls
+    mc = Recorder()
+    DrawWallTest(mc, plant, robot, walls)
+    assert (
+        set(mc.objects)
+        == set(mc.poses)
+        == {"/wall_test/wall", "/wall_test/line", "/wall_test/line_start", "/wall_test/line_end"}
+    )
+    X_W0 = plant.GetBodyByName("link_0", robot).EvalPoseInWorld(plant.CreateDefaultContext())
+    X_0P = X_W0.inverse() @ mc.poses["/wall_test/wall"]
+    wall = walls.wall
+    normal = np.asarray(wall.normal) / np.linalg.norm(wall.normal)
+    assert (X_0P.translation() - wall.point) @ normal == pytest.approx(0.0, abs=1e-12)
+    np.testing.assert_allclose(X_0P.rotation().matrix()[:, 1], normal, atol=1e-12)  # thin along n
+    box = mc.objects["/wall_test/wall"][0]
+    assert isinstance(box, Box) and box.depth() < 0.01 and box.width() > 0.12
+    rod = mc.objects["/wall_test/line"][0]
+    assert isinstance(rod, Cylinder) and rod.length() == pytest.approx(0.12, abs=1e-12)
+    X_0L = X_W0.inverse() @ mc.poses["/wall_test/line"]
+    np.testing.assert_allclose(X_0L.translation(), np.add(walls.line_start, walls.line_end) / 2, atol=1e-12)
+    for name in ("line_start", "line_end"):
+        p_0 = X_W0.inverse() @ mc.poses[f"/wall_test/{name}"].translation()
+        np.testing.assert_allclose(p_0, getattr(walls, name), atol=1e-12)

@@ -226,3 +226,82 @@ def test_nan_force_holds_the_command_and_wrong_size_is_refused():
         JointAdmittance(arm, PARAMS3, wrench_size=4)
     with pytest.raises(ValueError, match="3 joints"):
         JointAdmittance(arm)  # the paper's 7 gains on a 3-joint arm
+
+
+def _active_at(arm, q, F, params):
+    """(simulator, context) of an active-mode admittance with the robot held at ``q``."""
+    adm = JointAdmittance(arm, params, wrench_size=3)
+    sim, ctx = _fixed(adm, q, np.zeros(len(q)), q, np.zeros(len(q)), F)
+    adm.SetInitialPosition(ctx, q)
+    return adm, sim, ctx
+
+
+def test_a_joint_past_its_limit_is_not_driven_off_it_against_the_user():
+    """Active mode (eq. 27, q_a = q + Dq) with joint 2 10 mrad past its upper limit (an inner
+    loop's overshoot) and the user pushing it up, into the limit: the command is the limit,
+    and Dq keeps no deflection away from it (limit - q = -10 mrad would make the command
+    lead q downward once the joint is back, against the user's push)."""
+    arm = PlanarArm(upper=(2.5, 0.8, 2.5))
+    params = dataclass_replace(PARAMS3, mode="active")
+    q = np.array([0.3, 0.81, 0.4])
+    tau_dir = arm.jacobian(q, "position")[:2, 1]
+    F = np.array([*(5.0 * tau_dir / np.linalg.norm(tau_dir)), 0.0])  # drives joint 2 up
+    adm, sim, ctx = _active_at(arm, q, F, params)
+    out = _steps(sim, adm, ctx, 50, "desired_state")
+    assert np.all(out[:, 1] == 0.8) and np.all(out[:, 4] == 0.0)
+    assert adm.GetOutputPort("delta_q").Eval(ctx)[1] == 0.0
+    # the joint back inside (at 0.79): the command goes with the user's push, up, at once
+    q_back = np.array([0.3, 0.79, 0.4])
+    adm.GetInputPort("state").FixValue(ctx, np.concatenate([q_back, np.zeros(3)]))
+    sim.AdvanceTo(sim.get_context().get_time() + 2 * H)
+    x = adm.GetOutputPort("desired_state").Eval(ctx)
+    assert 0.79 < x[1] <= 0.8 and x[4] > 0.0
+
+
+def test_soft_limits_brake_the_command_to_rest_at_the_limit(caplog):
+    """limit_deceleration a: a command sent toward a limit (the plan jumps 0.5 rad past it)
+    moves by at most h sqrt(2 a d) per step, d its distance to the limit, so it comes to rest
+    there instead of stopping dead; counted and logged; leaving the limit is not held back."""
+    arm = PlanarArm(upper=(2.5, 0.8, 2.5))
+    a = 5.0
+    params = dataclass_replace(PARAMS3, limit_deceleration=a)
+    q = np.array([0.3, 0.5, 0.4])
+    q_d = np.array([0.3, 1.0, 0.4])
+    adm = JointAdmittance(arm, params, wrench_size=3)
+    sim, ctx = _fixed(adm, q, np.zeros(3), q_d, np.zeros(3), np.zeros(3))
+    adm.SetInitialPosition(ctx, q)
+    with caplog.at_level(logging.WARNING, logger="rehab_drake.systems.joint_admittance"):
+        out = _steps(sim, adm, ctx, 800, "desired_state")
+    q2 = np.concatenate([[0.5], out[:, 1]])
+    steps, d = np.diff(q2), 0.8 - q2[:-1]
+    assert np.all(steps >= 0) and np.all(steps <= np.sqrt(2 * a * H * H * d) + 1e-15)
+    assert q2.max() <= 0.8 and out[-1, 1] == 0.8  # at rest on the limit
+    k = int(np.argmax(steps))  # braking: the rate falls to 0 from its peak at the start
+    assert k == 0 and steps[-1] == 0.0 and np.all(np.diff(steps[: np.flatnonzero(steps)[-1]]) <= 1e-15)
+    # 0.3 rad from rest-at-the-end in the continuous law: sqrt(2 d / a) = 0.35 s
+    t_reach = (np.flatnonzero(out[:, 1] == 0.8)[0] + 1) * H
+    assert 0.3 < t_reach < 0.5, t_reach
+    # qdot_a is the braked command's own rate, 0 at the limit
+    np.testing.assert_allclose(out[1:200, 4], steps[1:200] / H, rtol=1e-9)
+    assert adm.GetBrakeCount(ctx) == int(np.sum((steps > 0) & (q2[1:] < 0.8))) > 100
+    assert adm.GetLimitCount(ctx) >= 1
+    messages = [r.message for r in caplog.records]
+    assert sum("joint 2 command braked approaching its upper limit" in m for m in messages) == 1
+    assert sum("joint 2 command saturated at its upper limit" in m for m in messages) == 1
+    # back from the limit: the plan at 0.795, reached at the next step
+    adm.GetInputPort("desired_state").FixValue(ctx, np.concatenate([[0.3, 0.795, 0.4], np.zeros(3)]))
+    sim.AdvanceTo(sim.get_context().get_time() + 2 * H)
+    assert adm.GetOutputPort("desired_state").Eval(ctx)[1] == pytest.approx(0.795, abs=1e-12)
+
+
+@pytest.mark.parametrize(
+    "field, value, message",
+    [
+        ("limit_deceleration", 0.0, r"limit_deceleration must be in \(0, 1000\] rad/s\^2, got 0"),
+        ("limit_deceleration", 5e3, r"limit_deceleration must be in \(0, 1000\] rad/s\^2, got 5000"),
+        ("limit_margin", 0.5, r"limit_margin must be in \[0, 0.2\] rad, got 0.5"),
+    ],
+)
+def test_a_bad_limit_parameter_names_itself_and_its_range(field, value, message):
+    with pytest.raises(ValueError, match=message):
+        JointAdmittanceParams(**{field: value})

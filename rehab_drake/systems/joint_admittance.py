@@ -70,6 +70,11 @@ class JointAdmittanceParams:
             q_d to q (or back) by the smoothstep 3 s^2 - 2 s^3 of eq. 22 over this time. 0.5 s.
         limit_margin: the command saturates at lower + margin and upper - margin, rad, in
             [0, 0.2]. 0.
+        limit_deceleration: soft joint limits: the command approaches each limit (with its
+            margin) at most at sqrt(2 a d), d its distance to the limit, i.e. it comes to rest
+            at the limit decelerating at most a, rad/s^2, in (0, 1000]; or None (default: the
+            paper's law up to the limit, then a hard stop). See "Safety limits" in
+            JointAdmittance.
     """
 
     stiffness: typing.Tuple[float, ...] = HIGH_HELP_STIFFNESS
@@ -79,6 +84,7 @@ class JointAdmittanceParams:
     gain_log_rate: float = 1.0
     mode_blend_time: float = 0.5
     limit_margin: float = 0.0
+    limit_deceleration: typing.Optional[float] = None
 
     def __post_init__(self):
         K = check_vector("stiffness", self.stiffness, lo=0.0, unit="N m/rad", lo_open=True)
@@ -92,6 +98,10 @@ class JointAdmittanceParams:
         check_in_range("gain_log_rate", self.gain_log_rate, 0.0, 1000.0, "1/s", lo_open=True)
         check_in_range("mode_blend_time", self.mode_blend_time, self.time_step, 10.0, "s")
         check_in_range("limit_margin", self.limit_margin, 0.0, 0.2, "rad")
+        if self.limit_deceleration is not None:
+            check_in_range(
+                "limit_deceleration", self.limit_deceleration, 0.0, 1000.0, "rad/s^2", lo_open=True
+            )
 
     @classmethod
     def HighHelp(cls, **kwargs) -> "JointAdmittanceParams":
@@ -152,7 +162,8 @@ class JointAdmittance(LeafSystem):
     - ``desired_state`` [q_a; qdot_a] (2n), for an inner controller (the VDC of Fig. 6), with
       qdot_a = (1 - w) qdot_d + w v + (q - q_d) dw/dt + (Dq_{k+1} - Dq_k) / h; ``delta_q``
       Dq_{k+1} (n); ``joint_torque`` tau (n); ``status`` [steps with a joint at its limit,
-      steps held on a fault, fault now (0/1), rejected gain/mode inputs] (4).
+      steps held on a fault, fault now (0/1), rejected gain/mode inputs, steps with a joint
+      braked approaching its limit] (5).
 
     Outputs are state (computed at t_k from the samples at t_k, held over [t_k, t_k + h), Dq
     being its value at t_k + h), so no algebraic loop. Before the first update they hold the
@@ -179,10 +190,30 @@ class JointAdmittance(LeafSystem):
       gains in use are kept as the target) and counted (status[3]); SetGains raises instead.
 
     Safety limits (a choice; the paper relies on its hardware stops). A q_a beyond a joint
-    limit (lower + limit_margin, upper - limit_margin) saturates at it, and Dq of that joint
-    is set to limit - base, so the admittance does not wind up past the limit: pushing back
-    moves the command off the limit at once. Steps with a saturated joint are counted
-    (GetLimitCount) and a joint entering saturation is logged (warning, once per entry). The
+    limit (lower + limit_margin, upper - limit_margin) saturates at it (qdot_a = 0), and Dq
+    of that joint is re-set so that the admittance does not wind up past the limit: pushing
+    back moves the command off the limit at once. The re-set Dq is limit - base clipped to
+    keep its sign toward the limit: with the joint itself past the limit (the inner loop's
+    overshoot, base = q in active mode) limit - base points away from the limit, a
+    deflection the user's torque did not make, which eq. 27 would turn into a drive off the
+    limit (the command leading q) once the joint is back, so Dq is kept at 0 then (or at the
+    user's own pull away, if smaller). Measured in Fig. 14's wall run: a 4.7 mrad overshoot
+    of joint 3 kept as Dq drove it off its limit at 1.8 rad/s while the user pushed it in.
+
+    With ``limit_deceleration`` a the limits are soft: each step the command may move toward
+    a limit by at most h sqrt(2 a d), d the distance of the last command sent (the walls'
+    when they refused) to it, so it brakes to rest at the limit at most at a instead of
+    stopping dead in one step; the command inside that braking window is clipped (qdot_a its
+    own secant) and Dq re-set as at the limit. Reason: in active mode the joints have no
+    stiffness of their own (the inner loop follows q), and a joint stopped dead hands its
+    momentum to the others; measured in Fig. 14's run, joint 3 stopped at its limit from 0.6
+    rad/s swung wrist joint 5 to 2 rad/s (the supervisor's command_rate stop); with a = 5
+    rad/s^2 the fastest command after it is 0.59 rad/s. The soft limit acts only within
+    v^2 / (2 a) of a limit when the command moves toward it at v; it never slows a move away.
+
+    Steps with a saturated joint are counted (GetLimitCount), steps with a joint braked by
+    the soft limit too (GetBrakeCount), and a joint entering either is logged (warning, once
+    per entry; braked then saturated logs the saturation). The
     wrench port has its size fixed at construction, so a wrong-size source is refused by
     DiagramBuilder.Connect. A non-finite input (wrench, state, desired state or the
     anti-windup inputs) holds the last command (q_a held, qdot_a = 0, Dq held), flags
@@ -226,6 +257,10 @@ class JointAdmittance(LeafSystem):
         self._kin, self._params, self._n = kinematics, params, n
         self._task = "pose" if wrench_size == 6 else "position"
         self._lo, self._hi = lower + params.limit_margin, upper - params.limit_margin
+        # the soft limits' 2 a h^2: a command at distance d of a limit moves toward it by at
+        # most h sqrt(2 a d) = sqrt(2 a h^2 d) per step
+        dec = params.limit_deceleration
+        self._brake = None if dec is None else 2.0 * dec * params.time_step**2
         self._state = self.DeclareVectorInputPort("state", 2 * n)
         self._desired = self.DeclareVectorInputPort("desired_state", 2 * n)
         self._wrench = self.DeclareVectorInputPort("handle_wrench", wrench_size)
@@ -243,7 +278,7 @@ class JointAdmittance(LeafSystem):
         self._out = self.DeclareDiscreteState(2 * n)
         self._dq = self.DeclareDiscreteState(n)
         self._tau = self.DeclareDiscreteState(n)
-        self._status = self.DeclareDiscreteState(4)
+        self._status = self.DeclareDiscreteState(5)
         # [K in use (n), C in use (n), blend s, saturated flags (n)]
         self._internal = self.DeclareDiscreteState(
             np.concatenate([params.stiffness, params.damping, [s0], np.zeros(n)])
@@ -340,24 +375,53 @@ class JointAdmittance(LeafSystem):
         dq_new = np.exp(-r) * dq - np.expm1(-r) * tau / K
         q_a = base + dq_new
         qdot_a = (1 - w) * qdot_d + w * v + (q - q_d) * (w - w_old) / h + (dq_new - dq) / h
-        # joint limits: saturate the command and the admittance state with it
-        below, above = q_a < self._lo, q_a > self._hi
+        # joint limits (soft with limit_deceleration): the step's window [lo_k, hi_k]
+        lo_k, hi_k = self._lo, self._hi
+        if self._brake is not None:
+            # from the command sent on: the walls' when they refused (the update re-based on
+            # it), else this system's own last output
+            prev = accepted[:n] if refused else context.get_discrete_state(self._out).get_value()[:n]
+            lo, hi = self._lo, self._hi
+            lo_k = np.minimum(np.maximum(lo, prev - np.sqrt(self._brake * np.maximum(prev - lo, 0.0))), hi)
+            hi_k = np.maximum(np.minimum(hi, prev + np.sqrt(self._brake * np.maximum(hi - prev, 0.0))), lo)
+        below, above = q_a < lo_k, q_a > hi_k
         sat = below | above
+        kind = np.zeros(n)  # 1: at a limit, 2: braked approaching one
         if np.any(sat):
-            q_a = np.clip(q_a, self._lo, self._hi)
-            dq_new = np.where(sat, q_a - base, dq_new)
-            qdot_a = np.where(sat, 0.0, qdot_a)
-            status[0] += 1.0
-            for j in np.flatnonzero(sat & (saturated == 0.0)):
-                _LOG.warning(
-                    "JointAdmittance: joint %d command saturated at its %s limit %.4f rad (t = %.4f s)",
-                    j + 1,
-                    "lower" if below[j] else "upper",
-                    q_a[j],
-                    context.get_time(),
-                )
+            at_limit = (below & (lo_k <= self._lo)) | (above & (hi_k >= self._hi))
+            braked = sat & ~at_limit
+            q_a = np.clip(q_a, lo_k, hi_k)
+            # the admittance state is kept within [min(lo_k - base, 0), max(hi_k - base, 0)]:
+            # what the window needs, but never a deflection out of the window that the
+            # user's torque did not make (see "Safety limits" in the class docstring)
+            kept = np.clip(dq_new, np.minimum(lo_k - base, 0.0), np.maximum(hi_k - base, 0.0))
+            dq_new = np.where(sat, kept, dq_new)
+            if np.any(braked):
+                qdot_a = np.where(braked, (q_a - prev) / h, qdot_a)
+                status[4] += 1.0
+            qdot_a = np.where(at_limit, 0.0, qdot_a)
+            if np.any(at_limit):
+                status[0] += 1.0
+            kind = np.where(at_limit, 1.0, np.where(braked, 2.0, 0.0))
+            for j in np.flatnonzero(sat & (saturated != kind)):
+                side = "lower" if below[j] else "upper"
+                if at_limit[j]:
+                    _LOG.warning(
+                        "JointAdmittance: joint %d command saturated at its %s limit %.4f rad (t = %.4f s)",
+                        j + 1,
+                        side,
+                        q_a[j],
+                        context.get_time(),
+                    )
+                elif saturated[j] == 0.0:
+                    _LOG.warning(
+                        "JointAdmittance: joint %d command braked approaching its %s limit (t = %.4f s)",
+                        j + 1,
+                        side,
+                        context.get_time(),
+                    )
         internal[:n], internal[n : 2 * n], internal[2 * n] = K, C, s
-        internal[2 * n + 1 :] = sat.astype(float)
+        internal[2 * n + 1 :] = kind
         discrete_state.set_value(self._out, np.concatenate([q_a, qdot_a]))
         discrete_state.set_value(self._dq, dq_new)
         discrete_state.set_value(self._tau, tau)
@@ -407,6 +471,11 @@ class JointAdmittance(LeafSystem):
     def GetLimitCount(self, context) -> int:
         """Steps in which at least one joint command saturated at its limit."""
         return int(context.get_discrete_state(self._status).GetAtIndex(0))
+
+    def GetBrakeCount(self, context) -> int:
+        """Steps in which at least one joint command was braked approaching its limit (soft
+        limits, ``limit_deceleration``)."""
+        return int(context.get_discrete_state(self._status).GetAtIndex(4))
 
     def GetFaultCount(self, context) -> int:
         """Steps held on a non-finite input."""

@@ -31,6 +31,8 @@ import dataclasses as dc
 import typing
 
 import numpy as np
+from pydrake.geometry import Box, Cylinder, Rgba, Sphere
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
@@ -57,6 +59,14 @@ from rehab_drake.systems.vdc import VirtualDecompositionController
 from rehab_drake.systems.virtual_wall import PHASE_FREE, VirtualWalls
 
 N = 7
+#: With the supervisor on, the largest deceleration (rad/s^2) with which the admittance's
+#: command approaches a joint limit (JointAdmittanceParams.limit_deceleration): it brakes
+#: from v over v^2 / (2 a), 36 mrad from 0.6 rad/s (joint 3 in Fig. 14), 77 mrad from the
+#: packaged runs' fastest command, 0.88 rad/s. Chosen by measurement on Fig. 14's run: with 5
+#: the fastest command after joint 3 reaches its limit is 0.59 rad/s (the bare loop's,
+#: safety off: 0.64 rad/s); with 20, 1.31 rad/s (wrist joint 5 swung); with no braking,
+#: 2 rad/s and a command_rate stop at 10.17 s.
+ADMITTANCE_LIMIT_DECELERATION = 5.0
 
 
 class TaskWrench(LeafSystem):
@@ -411,6 +421,13 @@ def MakeEtsMarseVdcDiagram(
             # active admittance carried the free wrist joints to their limits in the wall
             # runs (Figs. 14-15), which stopped at 10.05 and 12.06 s with a limit margin of 0
             params = dc.replace(params, limit_margin=scenario.workspace_margin)
+        dec = ADMITTANCE_LIMIT_DECELERATION
+        if safety and (params.limit_deceleration is None or params.limit_deceleration > dec):
+            # and it approaches those limits softly, so a joint stopped there does not fling
+            # the others: measured, the hard stop of joint 3 at its limit (0.6 rad/s to rest
+            # in one step) swung wrist joint 5 to 2 rad/s and stopped Fig. 14's run at
+            # 10.17 s (command_rate); see ADMITTANCE_LIMIT_DECELERATION
+            params = dc.replace(params, limit_deceleration=dec)
         admittance = b.AddNamedSystem("admittance", JointAdmittance(kin, params, wrench_size=6))
         b.Connect(station.ports["state"], admittance.GetInputPort("state"))
         b.Connect(task.get_output_port(), admittance.GetInputPort("handle_wrench"))
@@ -484,6 +501,8 @@ def MakeEtsMarseVdcDiagram(
                 ),
             )
             b.Connect(supervisor.GetOutputPort("status"), display.get_input_port())
+        if walls is not None:
+            DrawWallTest(meshcat, plant, robot, scenario.walls)
         station.FrameCamera(meshcat)
     return EtsMarseVdcDiagram(
         b.Build(), station, inner, admittance, walls, plan, q0, log, scenario.arm, subject, supervisor
@@ -526,6 +545,50 @@ def _AddSupervisor(b, scenario, kin, desired, force, sensed, q0, emergency_butto
     return supervisor
 
 
+#: Where DrawWallTest draws, in meshcat's tree.
+WALL_TEST_PATH = "/wall_test"
+
+
+def DrawWallTest(meshcat, plant, robot, walls, path: str = WALL_TEST_PATH) -> None:
+    """Draws the wall test's scene into ``meshcat``, static (the objects are set once, before
+    the recording starts, so every frame of it shows them): the virtual wall (``walls.wall``)
+    as a translucent red pane 3 mm thick, spanning the line's length plus 10 cm at each end
+    and 12 cm above and below it (the wall itself is a plane); the planned path, the line from
+    ``line_start`` to ``line_end``, as a green rod (3 mm) with a sphere at each end. Both are in
+    frame 0 (``link_0``), placed in the world by link_0's pose. Paths: ``<path>/wall``,
+    ``<path>/line``, ``<path>/line_start``, ``<path>/line_end``."""
+    ctx = plant.CreateDefaultContext()
+    X_W0 = plant.GetBodyByName("link_0", robot).EvalPoseInWorld(ctx)
+    start, end = np.asarray(walls.line_start, float), np.asarray(walls.line_end, float)
+    wall = walls.wall
+    normal = np.asarray(wall.normal, float) / np.linalg.norm(wall.normal)
+    along = end - start
+    along = along - (along @ normal) * normal  # the line's direction within the wall's plane
+    along /= np.linalg.norm(along)
+    up = np.cross(normal, along)
+    R_0P = np.column_stack([along, normal, up])  # the pane's axes in frame 0
+    ends = [(p - start) @ along for p in (start, end)]
+    centre = (
+        start
+        + ((np.asarray(wall.point, float) - start) @ normal) * normal
+        + 0.5 * (ends[0] + ends[1]) * along
+    )
+    length = abs(ends[1] - ends[0]) + 0.2
+    X_0P = RigidTransform(RotationMatrix(R_0P), centre)
+    meshcat.SetObject(f"{path}/wall", Box(length, 0.003, 0.24), Rgba(0.9, 0.2, 0.15, 0.35))
+    meshcat.SetTransform(f"{path}/wall", X_W0 @ X_0P)
+    # the path as a thin cylinder (a meshcat line is 1 pixel wide whatever its width says)
+    axis = end - start
+    R_0L = RotationMatrix.MakeFromOneVector(axis, 2)  # the cylinder's z along the line
+    X_0L = RigidTransform(R_0L, 0.5 * (start + end))
+    green = Rgba(0.1, 0.75, 0.2, 1.0)
+    meshcat.SetObject(f"{path}/line", Cylinder(0.003, float(np.linalg.norm(axis))), green)
+    meshcat.SetTransform(f"{path}/line", X_W0 @ X_0L)
+    for name, p in (("line_start", start), ("line_end", end)):
+        meshcat.SetObject(f"{path}/{name}", Sphere(0.01), green)
+        meshcat.SetTransform(f"{path}/{name}", RigidTransform(X_W0 @ p))
+
+
 def _LightPosition(plant, robot, q0):
     """Where the safety light hangs: 15 cm above the grip centre's start (world), beside
     the handle and clear of the arm."""
@@ -536,6 +599,9 @@ def _LightPosition(plant, robot, q0):
 
 
 __all__ = [
+    "ADMITTANCE_LIMIT_DECELERATION",
+    "WALL_TEST_PATH",
+    "DrawWallTest",
     "EtsCommandLimits",
     "EtsMarseVdcDiagram",
     "MakeEtsMarseVdcDiagram",

@@ -108,6 +108,7 @@ def _Collect(built, root, scenario: EtsMarseVdcScenario, meta: dict) -> Results:
         ctx = built.admittance.GetMyContextFromRoot(root)
         meta.update(
             admittance_limit_steps=built.admittance.GetLimitCount(ctx),
+            admittance_brake_steps=built.admittance.GetBrakeCount(ctx),
             admittance_faults=built.admittance.GetFaultCount(ctx),
         )
     if built.walls is not None:

@@ -353,9 +353,12 @@ class EtsMarseVdcScenario:
             limits (the ranges of motion of the user's arm, docs/ets_marse.md). In the
             packaged wall tests (12 s, 16 s) the active-mode admittance, whose user pushes
             with a force and no torque, carries the free wrist (joints 3, 6, 7) to its limits
-            after the user goes on to line_end: the supervisor stops them there (Fig. 14 at
-            10.05 s, Fig. 15 at 12.06 s, "workspace"), where the bare loop pressed the wrist
-            against its limits.
+            after the user goes on to line_end, where the bare loop pressed the wrist against
+            its limits. With the supervisor on, the admittance therefore saturates at these
+            limits (limit_margin) and brakes onto them (limit_deceleration, 5 rad/s^2; see
+            diagram.ADMITTANCE_LIMIT_DECELERATION): both wall runs complete with no stop
+            (without: "workspace" at 10.05 and 12.06 s; with the margin alone, Fig. 14 still
+            stopped at 10.17 s, "command_rate", the wrist swung by joint 3's dead stop).
         faults: sensor faults (SensorFault) injected between the force/torque sensor and its
             consumers (TaskWrench, hence the admittance, and the supervisor); none by default
             (then nothing is added). They need the sensor: experiment "band" or "walls". The
