@@ -329,8 +329,13 @@ class SafetySupervisor(LeafSystem):
     # -- the command -----------------------------------------------------------------------
     def _in_window(self, state, q) -> bool:
         """``q`` (a list) inside the window of ``state`` (the group as a list)."""
-        w0, n = self._w0, self._n
-        for v, lo, hi in zip(q, state[w0 : w0 + n], state[w0 + n : w0 + 2 * n], strict=True):
+        w0 = self._w0
+        return self._in_window_of(state[w0 : w0 + 2 * self._n], q)
+
+    def _in_window_of(self, window, q) -> bool:
+        """``q`` (a list) inside ``window`` ([lower (n), upper (n)], a list)."""
+        n = self._n
+        for v, lo, hi in zip(q, window[:n], window[n:], strict=True):
             if not lo <= v <= hi:  # NaN fails too
                 return False
         return True
@@ -340,13 +345,18 @@ class SafetySupervisor(LeafSystem):
         q = self._command.Eval(context)
         mode = state[0]
         if mode == _RUNNING:
-            if self._in_window(state.tolist(), q.tolist()):
+            # (lists and Python's sum on these few entries: a numpy reduction or concatenate
+            # costs a microsecond each, at every control step)
+            w0, n = self._w0, self._n
+            if self._in_window_of(state[w0 : w0 + 2 * n].tolist(), q.tolist()):
                 if self._velocity is None:
                     output.SetFromVector(q)
                     return
                 v = self._velocity.Eval(context)
-                if math.isfinite(v.sum()):
-                    output.SetFromVector(np.concatenate([q, v]))
+                if math.isfinite(sum(v.tolist())):
+                    out = output.get_mutable_value()
+                    out[:n] = q
+                    out[n:] = v
                     return
             output.SetFromVector(self._held(state))
             return
@@ -415,7 +425,7 @@ class SafetySupervisor(LeafSystem):
             state[8] = reset
         if mode == _RUNNING:
             q = self._command.Eval(context).tolist()
-            finite_rate = self._velocity is None or math.isfinite(self._velocity.Eval(context).sum())
+            finite_rate = self._velocity is None or math.isfinite(sum(self._velocity.Eval(context).tolist()))
             if finite_rate and self._in_window(state, q):  # sent as it was: the usual path
                 sent = q + self._zeros  # (the ramps start from the position; held at rest)
             else:
@@ -459,7 +469,7 @@ class SafetySupervisor(LeafSystem):
         # the ramps' clock: when the plant reads the output this update sets (the next
         # sample), so the output needs no time dependence (cheaper caching downstream)
         state[9] = t + self._h
-        discrete_state.set_value(self._status, state)
+        discrete_state.set_value(self._status, np.array(state))  # (an array converts faster)
 
     def _in_limits(self, q) -> bool:
         return all(lo <= v <= hi for v, lo, hi in zip(q, self._lower_l, self._upper_l, strict=True))
