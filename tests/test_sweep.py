@@ -1,11 +1,22 @@
 """Population sweeps of the knee experiment: serial and on a LocalCluster of 2 processes,
-failures recorded, reruns skipped, the table and figures written, bad input named."""
+failures recorded, reruns skipped, the table and figures written, bad input named; and of
+the ankle experiments, whose patients are feet."""
+
+import dataclasses
 
 import pandas as pd
 import pytest
 
 from rehab_drake.cli import main
-from rehab_drake.population import BuildTasks, ParseGrid, RunSweep, RunTask
+from rehab_drake.population import (
+    BuildTasks,
+    ParseGrid,
+    PatientKind,
+    Population,
+    RunSweep,
+    RunTask,
+    TaskScenario,
+)
 
 #: A short knee run (about 2.5 s): 2 demonstrations of an 8 s path, the check, 3 s of stage 3.
 SHORT = (
@@ -91,7 +102,7 @@ def test_the_command_line_names_a_bad_grid_and_an_unsweepable_experiment(capsys)
     assert "bad --grid 'gate.z_lim=3:8'" in err and err.count("\n") == 1
     assert main(["sweep", "knee-self-paced", "--grid", "gate.zlim=3:8:2", "--workers", "0"]) == 2
     assert "unknown field gate.zlim (did you mean gate.z_lim?)" in capsys.readouterr().err
-    assert main(["sweep", "ankle-self-paced", "--workers", "0"]) == 2
+    assert main(["sweep", "synthetic-self-paced", "--workers", "0"]) == 2
     assert "no metrics function" in capsys.readouterr().err
     assert main(["sweep", "knee-self-paced", "--workers", "2", "--scheduler", "tcp://x:1"]) == 2
     assert "not allowed with" in capsys.readouterr().err
@@ -168,3 +179,77 @@ def test_results_are_saved_when_asked_and_a_missing_file_reruns_its_run(tmp_path
     third = RunSweep("knee-self-paced", save_results=True, **common)
     assert third.ran == 1 and (tmp_path / "runs" / f"{table.key.iloc[1]}.npz").exists()
     assert RunSweep("knee-self-paced", **common).ran == 0  # without the option: nothing to redo
+
+
+#: A short ankle-ilc run (about 3 s): one repetition of the exercise.
+ANKLE_ILC_SHORT = "dmp: {repetitions: 1}\n"
+#: A short ankle-self-paced run (about 4 s): 2 healthy demonstrations, 3 s of stage 3.
+ANKLE_SELF_PACED_SHORT = "n_demonstrations: 2\nn_components: 8\nstage3_duration: 3.0\n"
+
+
+def test_each_experiment_gets_the_patients_of_its_limb():
+    from rehab_drake.diagrams.registry import Experiments
+
+    kinds = {name: PatientKind(e.load_scenario()) for name, e in Experiments().items()}
+    assert kinds["knee-self-paced"] == "leg"
+    assert kinds["ankle-ilc"] == kinds["ankle-self-paced"] == "foot"
+    assert kinds["hman-path"] is None and kinds["ets-marse-vdc"] is None
+    arm = BuildTasks("hman-path", 2)  # no patient: seeds of the same scenario
+    assert not any(k.startswith("patient.") for k in arm[0].fields) and arm[0].text == arm[1].text
+    assert arm[0].seed != arm[1].seed
+
+
+def test_ankle_tasks_carry_the_population_feet():
+    population = Population(seed=4)
+    tasks = BuildTasks(
+        "ankle-self-paced",
+        3,
+        [ParseGrid("gate.z_lim=4,6")],
+        base=ANKLE_SELF_PACED_SHORT,
+        population=population,
+    )
+    assert len(tasks) == 6 and len({t.key for t in tasks}) == 6
+    for task in tasks:
+        patient = population.FootPatient(task.index)
+        assert task.fields == {**patient.Fields(), "gate.z_lim": task.fields["gate.z_lim"]}
+        scenario = TaskScenario(task)
+        assert scenario.foot.body_mass == patient.mass and scenario.stage3_duration == 3.0
+        assert scenario.foot.dorsiflexion_moment == patient.dorsiflexion_moment
+    feet = {TaskScenario(t).foot for t in tasks}
+    assert len(feet) == 3  # one foot per patient, shared by its grid points
+
+
+def test_a_short_ankle_ilc_sweep_runs_distinct_feet(tmp_path):
+    """Patients 0-2 of seed 0: the first injured, the others healthy (recorded draws)."""
+    result = RunSweep(
+        "ankle-ilc", patients=3, seed=0, base=ANKLE_ILC_SHORT, workers=0, out=tmp_path, progress=False
+    )
+    table = result.table
+    assert result.ran == 3 and result.failed == 0 and (table.status == "ok").all()
+    assert list(table["patient.injured"]) == [True, False, False]
+    patient_columns = [c for c in table.columns if c.startswith("patient.") and c != "patient.index"]
+    assert {"patient.mass", "patient.dorsiflexion_moment", "patient.injured_range_fraction"} <= set(
+        patient_columns
+    )
+    assert len(table[patient_columns].drop_duplicates()) == 3
+    assert table["patient.mass"].nunique() == 3 and table["patient.eversion_moment"].nunique() == 3
+    assert (table.repetitions == 1).all() and table.last_peak_force_2.notna().all()
+    # the feet make the runs differ: the injured ankle (dorsiflexion range 25.0 deg x 0.526)
+    # resists the exercise's 0.2 rad dorsiflexion far more (measured 16.8 N m against 4.3, 3.2)
+    assert table.last_peak_force_2.nunique() == 3
+    assert table.last_peak_force_2.iloc[0] > 2.0 * table.last_peak_force_2.iloc[1:].max()
+    assert (tmp_path / "metrics_vs_patient_injured_range_fraction.png").stat().st_size > 10_000
+
+
+def test_an_ankle_self_paced_run_is_a_row_of_plain_metrics(tmp_path):
+    from rehab_drake.common.results import Results
+
+    task = BuildTasks("ankle-self-paced", 1, base=ANKLE_SELF_PACED_SHORT)[0]
+    row = RunTask(dataclasses.replace(task, results_dir=str(tmp_path)))
+    assert row["status"] == "ok", row["error"]
+    assert row["patient.injured"] and row["patient.injured_range_fraction"] < 1.0
+    for name in ("reversals", "peak_z", "check_reversals", "healthy_finished", "max_force_N", "safety_stops"):
+        assert isinstance(row[name], (bool, int, float)), name
+    assert row["check_reversals"] == 0 and row["healthy_finished"] and row["safety_stops"] == 0
+    assert 0.0 < row["max_force_N"] < 104.0 and row["injured_peak_moment"] > 0.0
+    assert len(Results.load(row["results_path"]).time) == 301  # stage 3: 0 to 3 s at 100 Hz

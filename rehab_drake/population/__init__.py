@@ -1,20 +1,22 @@
 """Virtual-patient populations and sweeps on Dask (``rehab-drake sweep``).
 
-``patients``: a seeded ``Population`` of plain, serialisable ``Patient`` descriptions (scenario
-overrides of the leg), reproducible from (population seed, index); ``sweep``: the runs of a
+``patients``: a seeded ``Population`` of plain, serialisable patient descriptions (scenario
+overrides: ``Patient`` of the knee experiment's leg, ``FootPatient`` of the ankle
+experiments' foot), reproducible from (population seed, index); ``sweep``: the runs of a
 sweep as plain tasks (scenario text and a seed), run serially, on a ``dask.distributed``
 LocalCluster or on an existing scheduler, into ``metrics.parquet`` / ``metrics.csv`` and
 figures (``figures``); ``experiment_metrics``: per-run metrics of experiments that do not
 register their own.
 """
 
-from rehab_drake.population.patients import Patient, Population
+from rehab_drake.population.patients import FootPatient, Patient, Population
 from rehab_drake.population.sweep import (
     BuildTasks,
     FormatSweepSummary,
     GridAxis,
     LoadSweepTable,
     ParseGrid,
+    PatientKind,
     RunSweep,
     RunTask,
     SweepProgress,
@@ -26,11 +28,13 @@ from rehab_drake.population.sweep import (
 
 __all__ = [
     "BuildTasks",
+    "FootPatient",
     "FormatSweepSummary",
     "GridAxis",
     "LoadSweepTable",
     "ParseGrid",
     "Patient",
+    "PatientKind",
     "Population",
     "RunSweep",
     "RunTask",

@@ -1,5 +1,6 @@
 """Which registered experiments a sweep can run: those whose ``Experiment`` carries a
-``metrics(scenario) -> dict`` function (knee-self-paced, hman-path, ankle-ilc, ets-marse-vdc)."""
+``metrics(scenario) -> dict`` function (knee-self-paced, ankle-ilc,
+ankle-self-paced, hman-path, ets-marse-vdc)."""
 
 
 def MetricsOf(experiment):

@@ -27,13 +27,15 @@ def _metric_columns(table, varied):
 def _x_fields(table, varied):
     if varied:
         return list(varied)
-    return [c for c in ("patient.height", "patient.tone_scale") if c in table.columns]
+    shown = ("patient.height", "patient.tone_scale", "patient.injured_range_fraction")
+    return [c for c in shown if c in table.columns]
 
 
 def WriteSweepFigures(table, varied, out) -> list:
-    """One PNG per varied field (without a grid: per patient stature and tone scale): each
-    metric that varies against it, every run a dot, the mean per value a line. Returns the
-    paths (the gate study's too, when the table has its columns)."""
+    """One PNG per varied field (without a grid: per patient stature, and the leg's tone
+    scale or the foot's injured range fraction): each metric that varies against it, every
+    run a dot, the mean per value a line. Returns the paths (the gate study's too, when the
+    table has its columns)."""
     import matplotlib.pyplot as plt
 
     out = Path(out)

@@ -1,12 +1,21 @@
-"""Virtual patients: a seeded population of legs, each a plain scenario override.
+"""Virtual patients: a seeded population of legs and feet, each a plain scenario override.
 
 A ``Population`` draws patient ``i`` from a generator seeded with (population seed, i), so
 any patient is reproducible alone, in any order, on any machine: ``Population(seed).Patient(i)``.
-A ``Patient`` is plain data (numbers, strings, a bool): its ``Override()`` is the ``leg:``
-section of the knee experiment's scenario (``KneeSelfPacedScenario.leg``, a ``LegParams``),
-with the segments scaled from stature and body mass by de Leva (1996)
-(``rehab_drake.limbs.leg.anthropometry``), and ``OverrideYaml()`` its YAML text: what a
-sweep task ships.
+A patient is plain data (numbers, strings, a bool) and comes in two kinds, one per limb
+model, chosen by the sweep from the experiment's scenario:
+
+- ``Patient`` (the knee experiment, a scenario with ``leg: LegParams``): its ``Override()``
+  is the ``leg:`` section, with the segments scaled from stature and body mass by de Leva
+  (1996) (``rehab_drake.limbs.leg.anthropometry``);
+- ``FootPatient`` (the ankle experiments, a scenario with ``foot: FootParams``):
+  ``Population.FootPatient(i)`` is the same person as ``Patient(i)`` (sex, stature, body
+  mass: the same draw, ``Population._Person``) with an ankle of its own; its ``Override()``
+  is the ``foot:`` section (``FootParams`` scales the foot and shank from stature and mass
+  itself, Winter 2009).
+
+``OverrideYaml()`` is the override's YAML text (what a sweep task ships) and ``Fields()`` the
+patient's values as ``patient.*`` columns of a sweep table.
 
 The distribution (choices, stated; the papers give none):
 
@@ -20,20 +29,69 @@ The distribution (choices, stated; the papers give none):
   resists extension below a range limit uniform in ``knee_limit_range_deg`` with a
   stiffness uniform in ``impairment_stiffness_range``; a healthy patient has no
   impairment (stiffness 0), so every stage of the knee run sees a healthy leg.
+
+The foot's own values come from a second generator, seeded (population seed, i,
+``FOOT_STREAM``), so adding them changed no draw of the leg patients (tested against
+values recorded before the feet existed):
+
+- ranges of motion: uniform within paper 001 Table 1's ranges (``TABLE1_ROM_DEG``:
+  dorsiflexion 20.3-29.8 deg, plantarflexion 37.6-45.75, inversion 14.5-22, eversion
+  10-17). Table 1 gives only the ranges' ends (from its source's subjects), no spread, and
+  a uniform draw takes those ends as they are; the four are drawn independently (the
+  source gives no correlation).
+- maximum passive moments: normal with Table 1's mean and SD (``TABLE1_MAX_MOMENT``,
+  ``TABLE1_MOMENT_SD``: 34.1 +- 14.5, 48.1 +- 12.2, 33.1 +- 16.5, 40.1 +- 9.2 N m), each
+  drawn independently, clipped to mean +- ``foot_moment_clip_sd`` SD (default 1.5:
+  dorsiflexion 12.35-55.85, plantarflexion 29.8-66.4, inversion 8.35-57.85, eversion
+  26.3-53.9 N m; a moment is left unclipped with probability 0.87). Why 1.5 and not 2: at
+  2 SD the inversion moment may fall to 0.1 N m, an ankle with hardly any passive
+  resistance, which Table 1's sources did not measure; and with every moment at +2 SD on
+  Table 1's smallest ranges the injured ankle of ankle-self-paced pushes the boot with
+  105.5 N, over the supervisor's 104 N stop, at +1.5 SD with 103 N (measured: 75 kg,
+  injured range fraction 0.5). Every clip allowed (up to 2 SD) runs in both ankle
+  experiments (measured at the extremes: smallest and largest ranges, moments at -2 and
+  +2 SD, 43 to 114 kg).
+- injury: with probability ``foot_injured_fraction`` an injured ankle, which keeps a
+  fraction uniform in ``foot_injured_range_fraction_range`` (default 0.5-0.8) of each
+  range (``FootParams.injured_range_fraction``); a healthy ankle keeps all of it
+  (``injured: false``, fraction 1). Why 0.5 at the low end: ankle-ilc's plant steps 5 ms,
+  and with Table 1's smallest ranges and every moment at +2 SD its closed chains stay
+  within the 1e-5 m the robot model is held to (``RECOMMENDED_TIME_STEPS``) at fraction
+  0.5 (at most 8.1e-6 m, measured, 43 to 114 kg) but not at 0.3 (1.04e-5 m, and a 43 kg
+  patient's injured ankle reaches the supervisor's force stop) nor at 0.1 and 0.2
+  (1.09e-5 m, a force stop at 75 kg); 0.5 is also ``FootParams``' default injured ankle.
+  Why 0.8 at the high end: an injury still well short of the healthy range; with 0.5-0.8,
+  64 % of the injured ankles have a dorsiflexion range at or below ankle-self-paced's
+  0.3 rad (17.2 deg) exercise (the others a milder injury the exercise may not reach) and
+  about half an eversion range below ankle-ilc's 0.15 rad inversion-eversion.
+  ankle-self-paced's stage 3 always takes ``injured: true`` (its stages 1-2 the healthy
+  ranges), so there a healthy patient's stage 3 sees the full ranges: every stage sees a
+  healthy foot, as with the knee's healthy leg. ``foot_injured_range_fraction_range`` may
+  go down to 0.1 (runs, measured, with the gap and stops above).
 """
 
 import dataclasses as dc
+import math
 import typing
 
 import numpy as np
 import yaml
 
 from rehab_drake.common.validation import check_in_range, check_int
+from rehab_drake.limbs.foot.params import TABLE1_MAX_MOMENT, TABLE1_MOMENT_SD, TABLE1_ROM_DEG
 from rehab_drake.limbs.leg.anthropometry import LegAnthropometry
 from rehab_drake.limbs.leg.params import TONE_MODELS
 
 #: Mean stature (m) per sex (de Leva's male reference; a typical adult female).
 MEAN_HEIGHT = {"male": 1.741, "female": 1.635}
+
+#: The ankle's motions, in ``FootParams``' order (``<motion>_range``, ``<motion>_moment``).
+MOTIONS = ("dorsiflexion", "plantarflexion", "inversion", "eversion")
+
+#: The third entry of the foot's generator seed (population seed, index, FOOT_STREAM): a
+#: stream of its own, so the foot's draws leave the leg patient's (seeded (seed, index))
+#: exactly as they were.
+FOOT_STREAM = 0xF007
 
 
 def _check_range(name, value, lo, hi, unit=""):
@@ -41,8 +99,20 @@ def _check_range(name, value, lo, hi, unit=""):
         raise ValueError(f"{name} must be [low, high] with {lo} <= low <= high <= {hi} {unit}, got {value}")
 
 
+class _PatientData:
+    """What every kind of patient does with its ``Override()``: YAML text and table fields."""
+
+    def OverrideYaml(self) -> str:
+        """The override as YAML text (what a sweep task ships)."""
+        return yaml.safe_dump(self.Override(), sort_keys=True)
+
+    def Fields(self) -> dict:
+        """The patient's own values, each prefixed ``patient.`` (a row of a sweep table)."""
+        return {f"patient.{k}": v for k, v in dc.asdict(self).items()}
+
+
 @dc.dataclass(frozen=True)
-class Patient:
+class Patient(_PatientData):
     """One virtual patient: plain, serialisable values (``dc.asdict`` round-trips).
 
     index: its index in the population; patient_seed: the leg's own seed (``LegParams``).
@@ -78,13 +148,48 @@ class Patient:
         """The scenario override as a dict: ``{"leg": {...}}``."""
         return {"leg": self.LegOverride()}
 
-    def OverrideYaml(self) -> str:
-        """The override as YAML text (what a sweep task ships)."""
-        return yaml.safe_dump(self.Override(), sort_keys=True)
 
-    def Fields(self) -> dict:
-        """The patient's own values, each prefixed ``patient.`` (a row of a sweep table)."""
-        return {f"patient.{k}": v for k, v in dc.asdict(self).items()}
+@dc.dataclass(frozen=True)
+class FootPatient(_PatientData):
+    """One virtual patient of the ankle experiments: plain, serialisable values
+    (``dc.asdict`` round-trips).
+
+    index: its index in the population; sex, height (m), mass (kg): the person, the same as
+    the leg patient ``Population.Patient(index)``'s. ``*_range_deg``: the healthy ranges of
+    motion (deg); ``*_moment``: the maximum passive moments at their limits (N m);
+    injured, injured_range_fraction: whether the ankle is injured and the fraction of each
+    range it keeps (1 when healthy).
+    """
+
+    index: int
+    sex: str
+    height: float
+    mass: float
+    dorsiflexion_range_deg: float
+    plantarflexion_range_deg: float
+    inversion_range_deg: float
+    eversion_range_deg: float
+    dorsiflexion_moment: float
+    plantarflexion_moment: float
+    inversion_moment: float
+    eversion_moment: float
+    injured: bool
+    injured_range_fraction: float
+
+    def FootOverride(self) -> dict:
+        """The ``foot:`` fields of an ankle scenario (``FootParams``) for this patient:
+        body mass and height (``FootParams`` scales the foot and shank from them, Winter
+        2009), the ranges in rad, the moments, the injury (plain values)."""
+        foot = dict(body_mass=float(self.mass), body_height=float(self.height))
+        for motion in MOTIONS:
+            foot[f"{motion}_range"] = math.radians(getattr(self, f"{motion}_range_deg"))
+            foot[f"{motion}_moment"] = float(getattr(self, f"{motion}_moment"))
+        foot.update(injured=bool(self.injured), injured_range_fraction=float(self.injured_range_fraction))
+        return foot
+
+    def Override(self) -> dict:
+        """The scenario override as a dict: ``{"foot": {...}}``."""
+        return {"foot": self.FootOverride()}
 
 
 @dc.dataclass(frozen=True)
@@ -101,6 +206,9 @@ class Population:
     impaired_fraction: float = 0.5
     knee_limit_range_deg: typing.Tuple[float, float] = (58.0, 68.0)
     impairment_stiffness_range: typing.Tuple[float, float] = (150.0, 450.0)
+    foot_moment_clip_sd: float = 1.5
+    foot_injured_fraction: float = 0.5
+    foot_injured_range_fraction_range: typing.Tuple[float, float] = (0.5, 0.8)
 
     def __post_init__(self):
         check_int("seed", self.seed, 0, 2**32 - 1)
@@ -114,14 +222,25 @@ class Population:
         check_in_range("impaired_fraction", self.impaired_fraction, 0.0, 1.0)
         _check_range("knee_limit_range_deg", self.knee_limit_range_deg, 0.0, 150.0, "deg")
         _check_range("impairment_stiffness_range", self.impairment_stiffness_range, 0.0, 1e4, "N m/rad")
+        # at 2 SD the smallest moment, inversion's, is 0.1 N m (> 0, as FootParams needs)
+        check_in_range("foot_moment_clip_sd", self.foot_moment_clip_sd, 0.0, 2.0)
+        check_in_range("foot_injured_fraction", self.foot_injured_fraction, 0.0, 1.0)
+        _check_range("foot_injured_range_fraction_range", self.foot_injured_range_fraction_range, 0.1, 1.0)
 
-    def Patient(self, index: int) -> Patient:
-        """Patient ``index`` (>= 0): drawn from the generator seeded (seed, index) alone."""
+    def _Person(self, index: int):
+        """Person ``index``'s (generator, sex, height m, mass kg): the first draws of the
+        generator seeded (seed, index), which goes on to the leg's own draws."""
         index = check_int("index", index, 0)
         rng = np.random.default_rng([self.seed, index])
         sex = "female" if rng.random() < self.female_fraction else "male"
         height = float(np.clip(MEAN_HEIGHT[sex] + 0.07 * rng.standard_normal(), *self.height_range))
         bmi = float(rng.uniform(*self.bmi_range))
+        return rng, sex, round(height, 4), round(bmi * height * height, 2)
+
+    def Patient(self, index: int) -> Patient:
+        """Patient ``index`` (>= 0): drawn from the generator seeded (seed, index) alone."""
+        index = check_int("index", index, 0)
+        rng, sex, height, mass = self._Person(index)
         tone = float(np.clip(np.exp(self.tone_spread * rng.standard_normal()), *self.tone_scale_range))
         impaired = bool(rng.random() < self.impaired_fraction)
         limit = float(rng.uniform(*self.knee_limit_range_deg))
@@ -131,8 +250,8 @@ class Population:
             index=index,
             patient_seed=patient_seed,
             sex=sex,
-            height=round(height, 4),
-            mass=round(bmi * height * height, 2),
+            height=height,
+            mass=mass,
             tone_model=self.tone_model,
             tone_scale=round(tone, 4),
             impaired=impaired,
@@ -143,3 +262,34 @@ class Population:
     def Patients(self, n: int) -> typing.List[Patient]:
         """Patients 0 .. n-1."""
         return [self.Patient(i) for i in range(check_int("n", n, 0))]
+
+    def FootPatient(self, index: int) -> FootPatient:
+        """Foot patient ``index`` (>= 0): the person of ``Patient(index)`` (sex, height,
+        mass) with the ankle drawn from the generator seeded (seed, index, FOOT_STREAM)
+        alone (module docstring)."""
+        index = check_int("index", index, 0)
+        _, sex, height, mass = self._Person(index)
+        rng = np.random.default_rng([self.seed, index, FOOT_STREAM])
+        ranges = {m: round(float(rng.uniform(*TABLE1_ROM_DEG[m])), 3) for m in MOTIONS}
+        k = self.foot_moment_clip_sd
+        moments = {}
+        for m in MOTIONS:
+            mean, sd = TABLE1_MAX_MOMENT[m], TABLE1_MOMENT_SD[m]
+            drawn = mean + sd * rng.standard_normal()
+            moments[m] = round(float(np.clip(drawn, mean - k * sd, mean + k * sd)), 2)
+        injured = bool(rng.random() < self.foot_injured_fraction)
+        fraction = float(rng.uniform(*self.foot_injured_range_fraction_range))
+        return FootPatient(
+            index=index,
+            sex=sex,
+            height=height,
+            mass=mass,
+            **{f"{m}_range_deg": ranges[m] for m in MOTIONS},
+            **{f"{m}_moment": moments[m] for m in MOTIONS},
+            injured=injured,
+            injured_range_fraction=round(fraction, 3) if injured else 1.0,
+        )
+
+    def FootPatients(self, n: int) -> typing.List[FootPatient]:
+        """Foot patients 0 .. n-1."""
+        return [self.FootPatient(i) for i in range(check_int("n", n, 0))]

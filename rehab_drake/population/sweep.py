@@ -1,7 +1,9 @@
 """Population sweeps on Dask: ``rehab-drake sweep EXPERIMENT --patients N --grid FIELD=a:b:n``.
 
-A sweep is the product of N patients (``Population``, for an experiment whose scenario has
-a patient's ``leg``; otherwise N seeds of the same scenario) and a grid over scenario fields
+A sweep is the product of N patients (``Population``: for an experiment whose scenario has
+a ``leg: LegParams`` the leg patients ``Patient``, for one with a ``foot: FootParams`` the
+foot patients ``FootPatient``, ``PatientKind``; otherwise N seeds of the same scenario) and
+a grid over scenario fields
 (``--grid gate.z_lim=3:8:6``: 6 values from 3 to 8; ``--grid gate.c1=0.02,0.05``: a list).
 Each run is one *task*, plain data only: the experiment's name, the scenario override as
 YAML text and a seed (``SweepTask``). The worker loads the experiment from the registry,
@@ -129,10 +131,23 @@ def TaskKey(experiment: str, text: str, seed: int) -> str:
     return hashlib.sha256(f"{experiment}\n{seed}\n{text}".encode()).hexdigest()[:20]
 
 
-def _has_patient(scenario) -> bool:
+def PatientKind(scenario) -> typing.Optional[str]:
+    """Which patients a sweep of ``scenario`` draws: ``"leg"`` for a scenario with a
+    ``leg: LegParams`` (``Population.Patient``: the knee experiment), ``"foot"`` for one
+    with a ``foot: FootParams`` (``Population.FootPatient``: the ankle experiments), None
+    otherwise (N seeds of the same scenario)."""
+    from rehab_drake.limbs.foot.params import FootParams
     from rehab_drake.limbs.leg.params import LegParams
 
-    return isinstance(getattr(scenario, "leg", None), LegParams)
+    if isinstance(getattr(scenario, "leg", None), LegParams):
+        return "leg"
+    if isinstance(getattr(scenario, "foot", None), FootParams):
+        return "foot"
+    return None
+
+
+#: The draw of each patient kind (``PatientKind``): ``draw(population, index) -> patient``.
+PATIENT_DRAWS = {"leg": Population.Patient, "foot": Population.FootPatient}
 
 
 def BuildTasks(
@@ -157,7 +172,7 @@ def BuildTasks(
     if base_dict is not None and not isinstance(base_dict, dict):
         raise ValueError(f"the base scenario text must be a YAML mapping, got {base!r}")
     default = experiment.load_scenario(data=base)
-    with_patient = _has_patient(default)
+    kind = PatientKind(default)
     population = population or Population(seed=seed)
     fields = [axis.field for axis in grid]
     if len(set(fields)) != len(fields):
@@ -168,8 +183,8 @@ def BuildTasks(
     tasks = []
     for index in range(patients):
         patient_fields, override = {}, dict(base_dict or {})
-        if with_patient:
-            patient = population.Patient(index)
+        if kind is not None:
+            patient = PATIENT_DRAWS[kind](population, index)
             patient_fields = patient.Fields()
             override = _merge(override, patient.Override())
         task_seed = TaskSeed(population.seed, index)

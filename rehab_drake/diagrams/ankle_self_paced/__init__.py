@@ -4,7 +4,8 @@ only from the package's systems (ReversibleDmp, GmrZScoreGate, the 3-PRS station
 joint control): the systems compose across robots. A protective-stop SafetySupervisor sits
 between the RDMP's joint command and the joint control (``safety``), sensor faults can be
 injected after the force/torque sensor (``faults``), and ``rehab-drake faults
-ankle-self-paced`` runs the fault matrix (``AnkleFaultHooks``).
+ankle-self-paced`` runs the fault matrix (``AnkleFaultHooks``) and ``rehab-drake sweep
+ankle-self-paced`` a population of feet (``AnkleSelfPacedRunMetrics``).
 """
 
 from rehab_drake.diagrams.ankle_self_paced.diagram import (
@@ -16,7 +17,7 @@ from rehab_drake.diagrams.ankle_self_paced.diagram import (
     MakeAnkleSelfPacedDiagram,
 )
 from rehab_drake.diagrams.ankle_self_paced.figures import WriteAnkleSelfPacedFigure
-from rehab_drake.diagrams.ankle_self_paced.metrics import MeasureAnkleFaultTrial
+from rehab_drake.diagrams.ankle_self_paced.metrics import AnkleSelfPacedRunMetrics, MeasureAnkleFaultTrial
 from rehab_drake.diagrams.ankle_self_paced.run import (
     AnkleFaultHooks,
     AnkleFaultScenario,
@@ -42,6 +43,7 @@ __all__ = [
     "AnkleFaultScenario",
     "AnkleRestCommand",
     "AnkleSelfPacedDiagram",
+    "AnkleSelfPacedRunMetrics",
     "AnkleSelfPacedScenario",
     "AnkleSensorFault",
     "FitAnkleRdmp",
@@ -62,5 +64,6 @@ EXPERIMENT = Experiment(
     scenario_file=SCENARIO_FILE,
     loader=LoadAnkleSelfPacedScenario,
     main=RunAnkleSelfPacedToFiles,
+    metrics=AnkleSelfPacedRunMetrics,
     faults=AnkleFaultHooks(),
 )

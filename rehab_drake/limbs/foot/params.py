@@ -11,7 +11,7 @@ from rehab_drake.common.validation import (
     check_positive,
 )
 
-#: Table 1 of paper 001: ROM ranges (deg) and maximum passive moments (Nm, means).
+#: Table 1 of paper 001: ROM ranges (deg) and maximum passive moments (Nm, means, then SDs).
 TABLE1_ROM_DEG = {
     "dorsiflexion": (20.3, 29.8),
     "plantarflexion": (37.6, 45.75),
@@ -24,6 +24,8 @@ TABLE1_MAX_MOMENT = {
     "inversion": 33.1,
     "eversion": 40.1,
 }
+#: Their standard deviations (N m): Table 1's 34.1 +- 14.5, 48.1 +- 12.2, 33.1 +- 16.5, 40.1 +- 9.2.
+TABLE1_MOMENT_SD = {"dorsiflexion": 14.5, "plantarflexion": 12.2, "inversion": 16.5, "eversion": 9.2}
 
 
 def _mid(name):
