@@ -189,3 +189,26 @@ def test_a_wall_that_the_line_crosses_is_refused():
     # the line's end 15 cm to the right of its start: through the wall 10 cm to the right
     with pytest.raises(ConfigError, match="crossed or touched by the path"):
         LoadEtsMarseVdcScenario(data="walls: {line_end: [0.45, 0.10, 0.32]}")
+
+
+def test_a_sweeps_saved_results_hold_every_run_of_the_experiment(tmp_path):
+    """EtsMarseVdcRunMetrics(results_path=...) (what ``rehab-drake sweep --save-results``
+    calls) saves one file: the single run as it is, the band's two runs joined."""
+    from rehab_drake.common.results import Results
+    from rehab_drake.diagrams.ets_marse_vdc.metrics import EtsMarseVdcRunMetrics, SplitResults
+    from rehab_drake.diagrams.ets_marse_vdc.run import RunEtsMarseVdc
+
+    passive = LoadEtsMarseVdcScenario(data="duration: 0.5")
+    metrics = EtsMarseVdcRunMetrics(passive, results_path=tmp_path / "passive.npz")
+    single = Results.load(tmp_path / "passive.npz")
+    assert "runs" not in single.meta and len(single.time) == len(RunEtsMarseVdc(passive)["run"].time)
+    assert all(isinstance(v, float) for v in metrics.values())
+    band = LoadEtsMarseVdcScenario(data="{experiment: band, duration: 0.5}")
+    EtsMarseVdcRunMetrics(band, results_path=tmp_path / "band.npz")
+    runs = SplitResults(Results.load(tmp_path / "band.npz"))
+    fresh = RunEtsMarseVdc(band)
+    assert set(runs) == {"high", "low"}
+    for name, r in fresh.items():
+        assert set(runs[name]) == set(r) and runs[name].meta["help"] == r.meta["help"]
+        for key in r:
+            np.testing.assert_array_equal(runs[name][key], r[key])

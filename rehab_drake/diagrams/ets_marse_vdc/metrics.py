@@ -21,6 +21,7 @@ import typing
 
 import numpy as np
 
+from rehab_drake.common.results import Results
 from rehab_drake.diagrams.ets_marse_vdc.scenario import EtsMarseVdcScenario
 from rehab_drake.systems.virtual_wall import PHASE_FREE, PHASE_RETURNING, PHASE_STOPPED, PHASE_WAITING
 
@@ -175,13 +176,38 @@ def FormatEtsStops(runs: dict) -> list:
 def EtsMarseVdcRunMetrics(scenario: EtsMarseVdcScenario, results_path=None) -> dict:
     """``Experiment.metrics`` for sweeps: runs ``scenario`` headless (no files) and returns
     ``MeasureEtsMarseVdc``'s named numbers (m, s) as plain floats. With ``results_path`` the
-    run's Results are saved there too (``Results.save``: atomic)."""
+    run's Results are saved there too (``Results.save``: atomic) as one file: the single
+    run's Results as they are (passive, walls), or, for an experiment of several runs (band:
+    high and low; comparison: one per controller and subject), ``CombinedResults``."""
     from rehab_drake.diagrams.ets_marse_vdc.run import RunEtsMarseVdc
 
-    r = RunEtsMarseVdc(scenario)
+    runs = RunEtsMarseVdc(scenario)
     if results_path is not None:
-        r.save(results_path)
-    return {k: float(v) for k, v in MeasureEtsMarseVdc(r, scenario).values.items()}
+        (runs["run"] if set(runs) == {"run"} else CombinedResults(runs)).save(results_path)
+    return {k: float(v) for k, v in MeasureEtsMarseVdc(runs, scenario).values.items()}
+
+
+def CombinedResults(runs: dict) -> Results:
+    """The runs {name: Results} of one experiment as one Results: every array and meta
+    entry of run ``name`` under ``"<name>__<key>"`` (result names are identifiers;
+    ``SplitResults`` takes them apart; run names hold no double underscore)."""
+    arrays = {f"{name}__{k}": v for name, r in runs.items() for k, v in r.items()}
+    meta = {f"{name}__{k}": v for name, r in runs.items() for k, v in r.meta.items()}
+    meta["runs"] = ",".join(runs)
+    return Results(arrays, meta)
+
+
+def SplitResults(combined: Results) -> dict:
+    """The runs {name: Results} that ``CombinedResults`` joined (e.g. read back with
+    ``Results.load``)."""
+    names = str(combined.meta["runs"]).split(",")
+    return {
+        name: Results(
+            {k.split("__", 1)[1]: v for k, v in combined.items() if k.split("__", 1)[0] == name},
+            {k.split("__", 1)[1]: v for k, v in combined.meta.items() if k.split("__", 1)[0] == name},
+        )
+        for name in names
+    }
 
 
 # -- the protective stop and the fault matrix ---------------------------------------------------
