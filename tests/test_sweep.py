@@ -1,6 +1,7 @@
 """Population sweeps of the knee experiment: serial and on a LocalCluster of 2 processes,
-failures recorded, reruns skipped, the table and figures written, bad input named; and of
-the ankle experiments, whose patients are feet."""
+failures recorded, reruns skipped, the table and figures written, bad input named; of the
+ankle experiments, whose patients are feet; and of the arm experiments, ets-marse-vdc (the
+arm's mass) and hman-path (the user's arm)."""
 
 import dataclasses
 
@@ -193,10 +194,28 @@ def test_each_experiment_gets_the_patients_of_its_limb():
     kinds = {name: PatientKind(e.load_scenario()) for name, e in Experiments().items()}
     assert kinds["knee-self-paced"] == "leg"
     assert kinds["ankle-ilc"] == kinds["ankle-self-paced"] == "foot"
-    assert kinds["hman-path"] is None and kinds["ets-marse-vdc"] is None
-    arm = BuildTasks("hman-path", 2)  # no patient: seeds of the same scenario
-    assert not any(k.startswith("patient.") for k in arm[0].fields) and arm[0].text == arm[1].text
-    assert arm[0].seed != arm[1].seed
+    assert kinds["ets-marse-vdc"] == "arm_mass" and kinds["hman-path"] == "human_arm"
+    assert kinds["synthetic-self-paced"] is None
+    plain = BuildTasks("synthetic-self-paced", 2)  # no patient: seeds of the same scenario
+    assert not any(k.startswith("patient.") for k in plain[0].fields) and plain[0].text == plain[1].text
+    assert plain[0].seed != plain[1].seed
+
+
+def test_arm_tasks_carry_the_population_arms():
+    population = Population(seed=4)
+    cases = {"ets-marse-vdc": population.ArmMassPatient, "hman-path": population.HumanArmPatient}
+    for experiment, draw in cases.items():
+        tasks = BuildTasks(experiment, 3, population=population)
+        assert len({t.key for t in tasks}) == 3 and len({t.text for t in tasks}) == 3
+        for task in tasks:
+            patient = draw(task.index)
+            assert task.fields == patient.Fields()
+            scenario = TaskScenario(task)
+            if experiment == "ets-marse-vdc":
+                assert (scenario.arm.body_mass, scenario.arm.scale) == (patient.mass, patient.arm_scale)
+            else:
+                assert scenario.human.stiffness_y == patient.stiffness_y
+                assert scenario.period == pytest.approx(patient.period, abs=1e-12)
 
 
 def test_ankle_tasks_carry_the_population_feet():
@@ -253,3 +272,47 @@ def test_an_ankle_self_paced_run_is_a_row_of_plain_metrics(tmp_path):
     assert row["check_reversals"] == 0 and row["healthy_finished"] and row["safety_stops"] == 0
     assert 0.0 < row["max_force_N"] < 104.0 and row["injured_peak_moment"] > 0.0
     assert len(Results.load(row["results_path"]).time) == 301  # stage 3: 0 to 3 s at 100 Hz
+
+
+#: A short hman-path run (about 1 s): 3 cycles of the circle.
+HMAN_SHORT = "cycles: 3\n"
+#: A short ets-marse-vdc run (about 1.6 s): the first 3 s of the passive square (Fig. 10).
+ETS_SHORT = "duration: 3.0\n"
+
+
+def test_a_short_hman_path_sweep_runs_distinct_users(tmp_path):
+    """Patients 0-2 of seed 0: each run's robot at its user's period (recorded draws: 0.974,
+    1.017, 0.969 s), its user's stiffness the run's."""
+    from rehab_drake.common.results import Results
+
+    result = RunSweep(
+        "hman-path", patients=3, base=HMAN_SHORT, workers=0, out=tmp_path, progress=False, save_results=True
+    )
+    table = result.table
+    assert result.ran == 3 and result.failed == 0 and (table.status == "ok").all()
+    assert list(table["patient.period"]) == [0.974, 1.017, 0.969]
+    for column in ("patient.stiffness_x", "patient.stiffness_y", "patient.phase", "patient.mass"):
+        assert table[column].nunique() == 3, column
+    for _, row in table.iterrows():
+        r = Results.load(row.results_path)
+        assert r.meta["period"] == pytest.approx(row["patient.period"], abs=1e-12)
+        end = 3 * row["patient.period"]  # 3 cycles at its speed, logged every 10 ms
+        assert end - 0.02 < r.time[-1] <= end + 1e-9
+    # the users make the runs differ (measured: K_tt 0.0030, 0.0025, 0.0028 N/m)
+    assert table.K_tt.nunique() == 3 and table.normal_error.nunique() == 3
+    assert (tmp_path / "metrics_vs_patient_stiffness_x.png").stat().st_size > 10_000
+
+
+def test_a_short_ets_marse_vdc_sweep_runs_distinct_arms(tmp_path):
+    """Patients 0-2 of seed 0 (recorded draws: 58.33 kg at scale 0.7124, 77.78 kg at 0.8527,
+    66.43 kg at 1.02): each run's scenario carries its patient's arm, and the arms make the
+    runs differ."""
+    result = RunSweep("ets-marse-vdc", patients=3, base=ETS_SHORT, workers=0, out=tmp_path, progress=False)
+    table = result.table
+    assert result.ran == 3 and result.failed == 0 and (table.status == "ok").all()
+    assert list(table["patient.arm_scale"]) == [0.7124, 0.8527, 1.02]
+    assert list(table["patient.mass"]) == [58.33, 77.78, 66.43]
+    # measured RMS error: 38.4, 41.4, 38.2 um, the heaviest person (77.78 kg) the largest
+    assert table.rms_error.nunique() == 3 and table.rms_error.idxmax() == 1
+    assert (table.protective_stops == 0).all()
+    assert (tmp_path / "metrics_vs_patient_arm_scale.png").stat().st_size > 10_000

@@ -2,14 +2,15 @@
 
 ``patients``: a seeded ``Population`` of plain, serialisable patient descriptions (scenario
 overrides: ``Patient`` of the knee experiment's leg, ``FootPatient`` of the ankle
-experiments' foot), reproducible from (population seed, index); ``sweep``: the runs of a
+experiments' foot, ``ArmMassPatient`` of ets-marse-vdc's arm, ``HumanArmPatient`` of
+hman-path's user), reproducible from (population seed, index); ``sweep``: the runs of a
 sweep as plain tasks (scenario text and a seed), run serially, on a ``dask.distributed``
 LocalCluster or on an existing scheduler, into ``metrics.parquet`` / ``metrics.csv`` and
 figures (``figures``); ``experiment_metrics``: per-run metrics of experiments that do not
 register their own.
 """
 
-from rehab_drake.population.patients import FootPatient, Patient, Population
+from rehab_drake.population.patients import ArmMassPatient, FootPatient, HumanArmPatient, Patient, Population
 from rehab_drake.population.sweep import (
     BuildTasks,
     FormatSweepSummary,
@@ -27,10 +28,12 @@ from rehab_drake.population.sweep import (
 )
 
 __all__ = [
+    "ArmMassPatient",
     "BuildTasks",
     "FootPatient",
     "FormatSweepSummary",
     "GridAxis",
+    "HumanArmPatient",
     "LoadSweepTable",
     "ParseGrid",
     "Patient",

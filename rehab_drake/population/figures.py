@@ -4,9 +4,11 @@ gate study (false reversals of healthy legs, missed impaired ones, per gate sett
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 #: Columns that are bookkeeping, not metrics.
 _NOT_METRICS = {"key", "experiment", "index", "seed", "status", "error", "run_wall_s", "wall_s"}
+_NOT_METRICS |= {"results_path"}
 
 
 def _metric_columns(table, varied):
@@ -16,7 +18,7 @@ def _metric_columns(table, varied):
         if c in _NOT_METRICS or c in varied or c.startswith("patient."):
             continue
         values = ok[c]
-        if values.dtype == object:
+        if not pd.api.types.is_numeric_dtype(values):  # text (object or a pyarrow string)
             continue
         v = values.astype(float).to_numpy()
         if np.isfinite(v).any() and np.nanstd(v) > 0:
@@ -27,13 +29,21 @@ def _metric_columns(table, varied):
 def _x_fields(table, varied):
     if varied:
         return list(varied)
-    shown = ("patient.height", "patient.tone_scale", "patient.injured_range_fraction")
+    shown = (
+        "patient.height",
+        "patient.tone_scale",
+        "patient.injured_range_fraction",
+        "patient.arm_scale",
+        "patient.stiffness_x",
+        "patient.period",
+    )
     return [c for c in shown if c in table.columns]
 
 
 def WriteSweepFigures(table, varied, out) -> list:
     """One PNG per varied field (without a grid: per patient stature, and the leg's tone
-    scale or the foot's injured range fraction): each metric that varies against it, every
+    scale, the foot's injured range fraction, the ets-marse-vdc arm's mass scale or the
+    hman-path user's stiffness in x and period): each metric that varies against it, every
     run a dot, the mean per value a line. Returns the paths (the gate study's too, when the
     table has its columns)."""
     import matplotlib.pyplot as plt

@@ -1,9 +1,9 @@
-"""Virtual patients: a seeded population of legs and feet, each a plain scenario override.
+"""Virtual patients: a seeded population of legs, feet and arms, each a plain scenario override.
 
 A ``Population`` draws patient ``i`` from a generator seeded with (population seed, i), so
 any patient is reproducible alone, in any order, on any machine: ``Population(seed).Patient(i)``.
-A patient is plain data (numbers, strings, a bool) and comes in two kinds, one per limb
-model, chosen by the sweep from the experiment's scenario:
+A patient is plain data (numbers, strings, a bool) and comes in four kinds, one per limb
+model, chosen by the sweep from the experiment's scenario (``sweep.PatientKind``):
 
 - ``Patient`` (the knee experiment, a scenario with ``leg: LegParams``): its ``Override()``
   is the ``leg:`` section, with the segments scaled from stature and body mass by de Leva
@@ -12,7 +12,13 @@ model, chosen by the sweep from the experiment's scenario:
   ``Population.FootPatient(i)`` is the same person as ``Patient(i)`` (sex, stature, body
   mass: the same draw, ``Population._Person``) with an ankle of its own; its ``Override()``
   is the ``foot:`` section (``FootParams`` scales the foot and shank from stature and mass
-  itself, Winter 2009).
+  itself, Winter 2009);
+- ``ArmMassPatient`` (ets-marse-vdc, paper 002, a scenario with ``arm: ArmMassParams``):
+  ``Population.ArmMassPatient(i)``, the same person with an arm mass of its own; its
+  ``Override()`` is the ``arm:`` section (body mass and the segments' mass scale);
+- ``HumanArmPatient`` (hman-path, paper 003, a scenario with ``human: HumanArmParams``):
+  ``Population.HumanArmPatient(i)``, the same person with the user's arm of eq. 11 of its
+  own; its ``Override()`` is the ``human:`` section and the ``omega`` the user moves at.
 
 ``OverrideYaml()`` is the override's YAML text (what a sweep task ships) and ``Fields()`` the
 patient's values as ``patient.*`` columns of a sweep table.
@@ -68,9 +74,36 @@ values recorded before the feet existed):
   ranges), so there a healthy patient's stage 3 sees the full ranges: every stage sees a
   healthy foot, as with the knee's healthy leg. ``foot_injured_range_fraction_range`` may
   go down to 0.1 (runs, measured, with the gap and stops above).
+
+Each arm's own values come from a generator of its own too, seeded (population seed, i,
+``ARM_MASS_STREAM``) and (population seed, i, ``HUMAN_ARM_STREAM``), so the arms changed
+no draw of the leg and foot patients (tested against values recorded before the arms):
+
+- ets-marse-vdc's arm (``ArmMassPatient``): ``body_mass`` is the person's mass (43-114 kg
+  over the default stature and BMI ranges); the arm segments' mass scale is drawn as the
+  controller comparison draws its simulated subjects: ``SampleArmScales`` (uniform in
+  1 +- spread), with the comparison's own spread by default (``arm_mass_spread`` = 0.3,
+  ``ComparisonParams.spread``; in [0, 0.5], whence the scale stays in ``ArmMassParams``'
+  [0.5, 1.5]). Stature does not enter: the arm's segment lengths are those the exoskeleton
+  is fitted to (``EtsMarseDimensions``). As in the comparison, the controllers' nominal
+  model holds the patient's body mass at scale 1 and the plant the patient's scale. In
+  the comparison experiment itself (``experiment: comparison``) the body mass is the
+  patient's and each subject's scale the comparison's own draw.
+- hman-path's user (``HumanArmPatient``): drawn as a trial of the multiple-trial study
+  draws its user, by the same function (``hman_path.trials.DrawTrialUser``), around the
+  packaged scenario's user (``hman_path.yaml``: K_h 200 N/m, period 1 s, phase -0.1 rad)
+  with the study's spreads by default (``HmanTrialsParams``): stiffness x and y apart,
+  uniform within 1 +- ``human_stiffness_spread`` (0.25: 150-250 N/m); the user's period
+  within 1 +- ``human_period_spread`` (0.05: 0.95-1.05 s), rounded to the 1 ms control
+  step, the robot's circle running at it (``omega`` = 2 pi / period, as section 4.5 sets
+  omega from the user's own speed); the phase within +- ``human_phase_spread`` rad (0.05)
+  of -0.1 rad; the offset and sign kept. The trials' disturbance (eq. 12) is not drawn: it
+  is the setup's unknown force, not the user's. Sex, stature and body mass are the
+  person's, recorded but not used: eq. 11's arm has no mass or length.
 """
 
 import dataclasses as dc
+import functools
 import math
 import typing
 
@@ -92,6 +125,10 @@ MOTIONS = ("dorsiflexion", "plantarflexion", "inversion", "eversion")
 #: stream of its own, so the foot's draws leave the leg patient's (seeded (seed, index))
 #: exactly as they were.
 FOOT_STREAM = 0xF007
+#: The third entry of the arm generators' seeds (population seed, index, stream): ets-marse-vdc's
+#: arm mass and hman-path's user, each a stream of its own (the leg's and foot's untouched).
+ARM_MASS_STREAM = 0xA4A5
+HUMAN_ARM_STREAM = 0x4A4D
 
 
 def _check_range(name, value, lo, hi, unit=""):
@@ -193,6 +230,72 @@ class FootPatient(_PatientData):
 
 
 @dc.dataclass(frozen=True)
+class ArmMassPatient(_PatientData):
+    """One virtual patient of ets-marse-vdc (paper 002): plain, serialisable values
+    (``dc.asdict`` round-trips).
+
+    index: its index in the population; sex, height (m), mass (kg): the person, the same as
+    ``Population.Patient(index)``'s. arm_scale: the factor on the arm segments' masses and
+    inertias (``ArmMassParams.scale``).
+    """
+
+    index: int
+    sex: str
+    height: float
+    mass: float
+    arm_scale: float
+
+    def ArmOverride(self) -> dict:
+        """The ``arm:`` fields of the ets-marse-vdc scenario (``ArmMassParams``): the body
+        mass and the segments' mass scale (plain values)."""
+        return dict(body_mass=float(self.mass), scale=float(self.arm_scale))
+
+    def Override(self) -> dict:
+        """The scenario override as a dict: ``{"arm": {...}}``."""
+        return {"arm": self.ArmOverride()}
+
+
+@dc.dataclass(frozen=True)
+class HumanArmPatient(_PatientData):
+    """One virtual patient of hman-path (paper 003): the user's arm of eq. 11, plain,
+    serialisable values (``dc.asdict`` round-trips).
+
+    index: its index in the population; sex, height (m), mass (kg): the person, the same as
+    ``Population.Patient(index)``'s (not used by eq. 11). stiffness_x, stiffness_y: K_h,
+    N/m; period: the user's period, s (a whole number of the 1 ms control step; the robot's
+    circle runs at it); phase: the phase of the user's circle, rad.
+    """
+
+    index: int
+    sex: str
+    height: float
+    mass: float
+    stiffness_x: float
+    stiffness_y: float
+    period: float
+    phase: float
+
+    def HumanOverride(self) -> dict:
+        """The ``human:`` fields of the hman-path scenario (``HumanArmParams``): the
+        stiffness and the phase (the offset and sign are the scenario's)."""
+        return dict(
+            stiffness_x=float(self.stiffness_x), stiffness_y=float(self.stiffness_y), phase=float(self.phase)
+        )
+
+    def Override(self) -> dict:
+        """The scenario override as a dict: ``{"human": {...}, "omega": 2 pi / period}``."""
+        return {"human": self.HumanOverride(), "omega": 2 * math.pi / float(self.period)}
+
+
+@functools.lru_cache(maxsize=1)
+def _HmanUserCentre():
+    """The packaged hman-path scenario (``hman_path.yaml``): the user the arms are drawn around."""
+    from rehab_drake.diagrams.hman_path.scenario import LoadHmanPathScenario
+
+    return LoadHmanPathScenario()
+
+
+@dc.dataclass(frozen=True)
 class Population:
     """A seeded distribution of patients (module docstring); ranges are [low, high]."""
 
@@ -209,6 +312,12 @@ class Population:
     foot_moment_clip_sd: float = 1.5
     foot_injured_fraction: float = 0.5
     foot_injured_range_fraction_range: typing.Tuple[float, float] = (0.5, 0.8)
+    #: ets-marse-vdc's arm: the comparison's spread (``ComparisonParams.spread``, tested equal)
+    arm_mass_spread: float = 0.3
+    #: hman-path's user: the trials study's spreads (``HmanTrialsParams``, tested equal)
+    human_stiffness_spread: float = 0.25
+    human_period_spread: float = 0.05
+    human_phase_spread: float = 0.05
 
     def __post_init__(self):
         check_int("seed", self.seed, 0, 2**32 - 1)
@@ -226,6 +335,11 @@ class Population:
         check_in_range("foot_moment_clip_sd", self.foot_moment_clip_sd, 0.0, 2.0)
         check_in_range("foot_injured_fraction", self.foot_injured_fraction, 0.0, 1.0)
         _check_range("foot_injured_range_fraction_range", self.foot_injured_range_fraction_range, 0.1, 1.0)
+        # the ranges of ComparisonParams.spread and HmanTrialsParams' spreads
+        check_in_range("arm_mass_spread", self.arm_mass_spread, 0.0, 0.5)
+        check_in_range("human_stiffness_spread", self.human_stiffness_spread, 0.0, 0.5)
+        check_in_range("human_period_spread", self.human_period_spread, 0.0, 0.2)
+        check_in_range("human_phase_spread", self.human_phase_spread, 0.0, 1.0, "rad")
 
     def _Person(self, index: int):
         """Person ``index``'s (generator, sex, height m, mass kg): the first draws of the
@@ -293,3 +407,53 @@ class Population:
     def FootPatients(self, n: int) -> typing.List[FootPatient]:
         """Foot patients 0 .. n-1."""
         return [self.FootPatient(i) for i in range(check_int("n", n, 0))]
+
+    def ArmMassPatient(self, index: int) -> ArmMassPatient:
+        """ets-marse-vdc's patient ``index`` (>= 0): the person of ``Patient(index)`` (sex,
+        height, mass) with the arm mass scale drawn as the comparison draws a subject
+        (``SampleArmScales``, spread ``arm_mass_spread``) from a seed drawn by the generator
+        seeded (seed, index, ARM_MASS_STREAM) alone (module docstring)."""
+        from rehab_drake.limbs.arm_mass import SampleArmScales
+
+        index = check_int("index", index, 0)
+        _, sex, height, mass = self._Person(index)
+        rng = np.random.default_rng([self.seed, index, ARM_MASS_STREAM])
+        scale = float(SampleArmScales(int(rng.integers(0, 2**32)), 1, self.arm_mass_spread)[0])
+        return ArmMassPatient(index=index, sex=sex, height=height, mass=mass, arm_scale=round(scale, 4))
+
+    def ArmMassPatients(self, n: int) -> typing.List[ArmMassPatient]:
+        """ets-marse-vdc's patients 0 .. n-1."""
+        return [self.ArmMassPatient(i) for i in range(check_int("n", n, 0))]
+
+    def HumanArmPatient(self, index: int) -> HumanArmPatient:
+        """hman-path's patient ``index`` (>= 0): the person of ``Patient(index)`` (sex,
+        height, mass) with the user's arm drawn as a trial of the multiple-trial study draws
+        its user (``hman_path.trials.DrawTrialUser``, the spreads ``human_*_spread``, around
+        the packaged scenario's user) by the generator seeded (seed, index,
+        HUMAN_ARM_STREAM) alone (module docstring)."""
+        from rehab_drake.diagrams.hman_path.scenario import HmanTrialsParams
+        from rehab_drake.diagrams.hman_path.trials import DrawTrialUser
+
+        index = check_int("index", index, 0)
+        _, sex, height, mass = self._Person(index)
+        rng = np.random.default_rng([self.seed, index, HUMAN_ARM_STREAM])
+        spreads = HmanTrialsParams(
+            stiffness_spread=self.human_stiffness_spread,
+            period_spread=self.human_period_spread,
+            phase_spread=self.human_phase_spread,
+        )
+        period, human = DrawTrialUser(rng, _HmanUserCentre(), spreads)
+        return HumanArmPatient(
+            index=index,
+            sex=sex,
+            height=height,
+            mass=mass,
+            stiffness_x=round(human.stiffness_x, 2),
+            stiffness_y=round(human.stiffness_y, 2),
+            period=round(period, 6),
+            phase=round(human.phase, 5),
+        )
+
+    def HumanArmPatients(self, n: int) -> typing.List[HumanArmPatient]:
+        """hman-path's patients 0 .. n-1."""
+        return [self.HumanArmPatient(i) for i in range(check_int("n", n, 0))]

@@ -2,8 +2,9 @@
 
 A sweep is the product of N patients (``Population``: for an experiment whose scenario has
 a ``leg: LegParams`` the leg patients ``Patient``, for one with a ``foot: FootParams`` the
-foot patients ``FootPatient``, ``PatientKind``; otherwise N seeds of the same scenario) and
-a grid over scenario fields
+foot patients ``FootPatient``, for an ``arm: ArmMassParams`` (ets-marse-vdc) the
+``ArmMassPatient``, for a ``human: HumanArmParams`` (hman-path) the ``HumanArmPatient``,
+``PatientKind``; otherwise N seeds of the same scenario) and a grid over scenario fields
 (``--grid gate.z_lim=3:8:6``: 6 values from 3 to 8; ``--grid gate.c1=0.02,0.05``: a list).
 Each run is one *task*, plain data only: the experiment's name, the scenario override as
 YAML text and a seed (``SweepTask``). The worker loads the experiment from the registry,
@@ -134,8 +135,13 @@ def TaskKey(experiment: str, text: str, seed: int) -> str:
 def PatientKind(scenario) -> typing.Optional[str]:
     """Which patients a sweep of ``scenario`` draws: ``"leg"`` for a scenario with a
     ``leg: LegParams`` (``Population.Patient``: the knee experiment), ``"foot"`` for one
-    with a ``foot: FootParams`` (``Population.FootPatient``: the ankle experiments), None
-    otherwise (N seeds of the same scenario)."""
+    with a ``foot: FootParams`` (``Population.FootPatient``: the ankle experiments),
+    ``"arm_mass"`` for one with an ``arm: ArmMassParams`` (``Population.ArmMassPatient``:
+    ets-marse-vdc), ``"human_arm"`` for one with a ``human: HumanArmParams``
+    (``Population.HumanArmPatient``: hman-path), None otherwise (N seeds of the same
+    scenario)."""
+    from rehab_drake.diagrams.hman_path.scenario import HumanArmParams
+    from rehab_drake.limbs.arm_mass import ArmMassParams
     from rehab_drake.limbs.foot.params import FootParams
     from rehab_drake.limbs.leg.params import LegParams
 
@@ -143,11 +149,20 @@ def PatientKind(scenario) -> typing.Optional[str]:
         return "leg"
     if isinstance(getattr(scenario, "foot", None), FootParams):
         return "foot"
+    if isinstance(getattr(scenario, "arm", None), ArmMassParams):
+        return "arm_mass"
+    if isinstance(getattr(scenario, "human", None), HumanArmParams):
+        return "human_arm"
     return None
 
 
 #: The draw of each patient kind (``PatientKind``): ``draw(population, index) -> patient``.
-PATIENT_DRAWS = {"leg": Population.Patient, "foot": Population.FootPatient}
+PATIENT_DRAWS = {
+    "leg": Population.Patient,
+    "foot": Population.FootPatient,
+    "arm_mass": Population.ArmMassPatient,
+    "human_arm": Population.HumanArmPatient,
+}
 
 
 def BuildTasks(

@@ -5,6 +5,7 @@ their means and standard deviations, and a one-way ANOVA across the modes."""
 import csv
 import dataclasses as dc
 import math
+import typing
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +13,7 @@ from scipy import stats
 
 from rehab_drake.diagrams.hman_path.metrics import MeasureHmanPath
 from rehab_drake.diagrams.hman_path.run import RunHmanPath
-from rehab_drake.diagrams.hman_path.scenario import MODES, HmanPathScenario
+from rehab_drake.diagrams.hman_path.scenario import MODES, HmanPathScenario, HmanTrialsParams, HumanArmParams
 
 #: The per-trial averages the study compares (Figs. 10-12 show the first four), with units.
 TRIAL_METRICS = {
@@ -27,36 +28,58 @@ TRIAL_METRICS = {
 TRIAL_FIELDS = ("stiffness_x", "stiffness_y", "period", "phase", "k_d1_x", "k_d1_y", "k_d2_x", "k_d2_y")
 
 
+def _Scale(rng: np.random.Generator, spread: float) -> float:
+    return 1.0 + spread * rng.uniform(-1.0, 1.0)
+
+
+def DrawTrialUser(
+    rng: np.random.Generator, scenario: HmanPathScenario, spreads: HmanTrialsParams = None
+) -> typing.Tuple[float, HumanArmParams]:
+    """One user as a trial of the multiple-trial study draws it, from ``rng``, around
+    ``scenario``'s user and with ``spreads``' spreads (default ``scenario.trials``; its
+    disturbance spread and count are not used): ``(period, human)``, the user's period
+    in s, within (1 +- period_spread) of 2 pi / omega and a whole number of the control
+    step (the robot's circle runs at it: omega = 2 pi / period), and their arm
+    (``HumanArmParams``: stiffness x and y within (1 +- stiffness_spread) of the
+    scenario's, the phase within +- phase_spread rad of it, the offset and sign kept).
+
+    ``TrialScenario`` draws each trial's user with it (then the disturbance, from the same
+    generator) and ``rehab_drake.population.Population.HumanArmPatient`` a virtual
+    patient's arm, each from a generator of its own."""
+    p = scenario.trials if spreads is None else spreads
+    h = scenario.time_step
+    period = round(2 * math.pi / scenario.omega * _Scale(rng, p.period_spread) / h) * h
+    human = dc.replace(
+        scenario.human,
+        stiffness_x=scenario.human.stiffness_x * _Scale(rng, p.stiffness_spread),
+        stiffness_y=scenario.human.stiffness_y * _Scale(rng, p.stiffness_spread),
+        phase=scenario.human.phase + p.phase_spread * rng.uniform(-1.0, 1.0),
+    )
+    return period, human
+
+
 def TrialScenario(scenario: HmanPathScenario, mode: str, trial: int) -> HmanPathScenario:
     """The single run of ``trial`` (0-based) in ``mode``: the adaptive scheme with the user
-    drawn as ``scenario.trials`` says, reproducible from (random_seed, mode, trial)."""
+    drawn as ``scenario.trials`` says (``DrawTrialUser``, then the disturbance),
+    reproducible from (random_seed, mode, trial)."""
     p = scenario.trials
     if mode not in MODES:
         raise ValueError(f"mode must be one of {MODES}, got {mode!r}")
     if not 0 <= trial < p.count:
         raise ValueError(f"trial must be in [0, {p.count - 1}] (trials.count = {p.count}), got {trial}")
     rng = np.random.default_rng([scenario.random_seed, MODES.index(mode), trial])
-
-    def scale(spread):
-        return 1.0 + spread * rng.uniform(-1.0, 1.0)
-
-    h = scenario.time_step
-    steps = round(2 * math.pi / scenario.omega * scale(p.period_spread) / h)
-    human = dc.replace(
-        scenario.human,
-        stiffness_x=scenario.human.stiffness_x * scale(p.stiffness_spread),
-        stiffness_y=scenario.human.stiffness_y * scale(p.stiffness_spread),
-        phase=scenario.human.phase + p.phase_spread * rng.uniform(-1.0, 1.0),
-    )
+    period, human = DrawTrialUser(rng, scenario)
     d = scenario.disturbance
     gains = ("k_d1_x", "k_d1_y", "k_d2_x", "k_d2_y")
-    disturbance = dc.replace(d, **{name: getattr(d, name) * scale(p.disturbance_spread) for name in gains})
+    disturbance = dc.replace(
+        d, **{name: getattr(d, name) * _Scale(rng, p.disturbance_spread) for name in gains}
+    )
     return dc.replace(
         scenario,
         study="single",
         mode=mode,
         controller="adaptive",
-        omega=2 * math.pi / (steps * h),
+        omega=2 * math.pi / period,
         human=human,
         disturbance=disturbance,
         random_seed=int(rng.integers(2**32)),
