@@ -57,7 +57,17 @@ def _sweep(args) -> int:
     from rehab_drake.population import FormatSweepSummary, ParseGrid, Population, RunSweep
 
     grid = [ParseGrid(spec) for spec in args.grid]  # a bad spec: one error line naming it
-    population = Population(seed=args.seed, tone_model=args.tone_model)
+    if args.tone_model is not None:
+        from rehab_drake.diagrams.registry import GetExperiment
+        from rehab_drake.population import PatientKind
+
+        kind = PatientKind(GetExperiment(args.experiment).load_scenario(data=args.scenario_text))
+        if kind != "leg":
+            raise ValueError(
+                f"--tone-model sets the leg patients' tone (knee-self-paced); {args.experiment}'s "
+                f"sweep draws {kind + ' patients' if kind else 'seeds of one scenario'}"
+            )
+    population = Population(seed=args.seed, tone_model=args.tone_model or "linear")
     out = Path(args.out) if args.out else Path("out") / "sweep" / args.experiment
     result = RunSweep(
         args.experiment,
@@ -172,7 +182,14 @@ def MakeParser() -> argparse.ArgumentParser:
         "OUT/metrics.csv and figures. A rerun skips the runs already in the table.",
     )
     sweep.add_argument("experiment", metavar="EXPERIMENT", help=f"one of: {', '.join(experiments)}")
-    sweep.add_argument("--patients", type=_count, default=1, metavar="N", help="patients (default 1)")
+    sweep.add_argument(
+        "--patients",
+        type=_count,
+        default=1,
+        metavar="N",
+        help="virtual patients (default 1): legs for the knee, feet for the ankles, arms for the "
+        "ETS-MARSE and the H-MAN, each the same person i (rehab_drake.population)",
+    )
     sweep.add_argument(
         "--grid",
         action="append",
@@ -192,9 +209,9 @@ def MakeParser() -> argparse.ArgumentParser:
     )
     sweep.add_argument(
         "--tone-model",
-        default="linear",
+        default=None,
         choices=["linear", "riener_edrich"],
-        help="the patients' muscle tone (default linear)",
+        help="the leg patients' muscle tone (knee-self-paced; default linear)",
     )
     sweep.add_argument("--retry-failed", action="store_true", help="run the failed runs of the table again")
     sweep.add_argument(

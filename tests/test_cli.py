@@ -103,3 +103,14 @@ def test_help_names_each_tour_length_and_the_default_job(capsys):
     with pytest.raises(SystemExit):
         main(["--help"])
     assert f"the default job: {DEFAULT_EXPERIMENT}" in " ".join(capsys.readouterr().out.split())
+
+
+def test_the_tone_model_is_refused_for_a_sweep_without_leg_patients(capsys, tmp_path):
+    """--tone-model sets the knee's leg patients only: for another experiment it is an error
+    naming what that sweep draws, not an option silently ignored."""
+    out = ["--out", str(tmp_path), "--workers", "0", "--quiet"]
+    _one_line_error(
+        capsys, ["sweep", "ankle-ilc", "--tone-model", "riener_edrich", *out], "--tone-model", "foot patients"
+    )
+    _one_line_error(capsys, ["sweep", "hman-path", "--tone-model", "linear", *out], "human_arm patients")
+    assert not any(tmp_path.iterdir())  # refused before anything ran
