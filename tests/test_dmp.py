@@ -379,3 +379,33 @@ def test_repetitions_restart_the_phase_and_continue_the_joints():
         assert abs(q[k].max() - 0.05) < 2e-3
     with pytest.raises(ValueError, match="repetitions"):
         PhaseStoppingDmpParams(repetitions=0)
+
+
+def test_contexts_stepped_in_turn_match_each_stepped_alone(demo):
+    """The kernel sums are memoised on the last phase (the system's, not a context's):
+    two contexts of one DMP stepped in turn, at different paces, give bit for bit what each
+    gives alone, and a SetState jump between steps changes nothing either."""
+    model = demo[2]
+    shared = PhaseStoppingDmp(model)
+    a, b = _Runner(shared), _Runner(shared)
+    a.error(0.0)
+    b.error(0.7)
+    xa, ya, xb, yb = [], [], [], []
+    for k in range(300):
+        a.step()
+        b.step()
+        if k == 150:
+            shared.SetState(b.ctx, phase=0.6)
+        xa.append(a.phase())
+        ya.append(a.position())
+        xb.append(b.phase())
+        yb.append(b.position())
+    alone_a, alone_b = _Runner(PhaseStoppingDmp(model)), _Runner(PhaseStoppingDmp(model))
+    alone_b.error(0.7)
+    for k in range(300):
+        alone_a.step()
+        alone_b.step()
+        if k == 150:
+            alone_b.dmp.SetState(alone_b.ctx, phase=0.6)
+        assert alone_a.phase() == xa[k] and np.array_equal(alone_a.position(), ya[k])
+        assert alone_b.phase() == xb[k] and np.array_equal(alone_b.position(), yb[k])

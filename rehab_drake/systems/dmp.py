@@ -15,7 +15,7 @@ from rehab_drake.common.validation import (
     check_vector,
 )
 from rehab_drake.learning.dmp import DmpModel
-from rehab_drake.systems.canonical import CanonicalSystem, phase_stop_nu
+from rehab_drake.systems.canonical import CanonicalSystem
 
 __all__ = ["PhaseStoppingDmp", "PhaseStoppingDmpParams", "transformation_step"]
 
@@ -218,6 +218,14 @@ class PhaseStoppingDmp(LeafSystem):
         self._wext = np.hstack([np.ones((model.n_basis, 1)), model.basis.weights])
         self._scaled = model.scaled
         self._cache = {}
+        # The step's constants as plain floats and lists (see ``_update``): the model's
+        # properties (xf reads an array element) and numpy scalars cost more per call.
+        self._xf, self._x0, self._alpha_x = model.xf, model.x0, model.alpha_x
+        self._alpha_px, self._alpha_py = params.alpha_px, params.alpha_py
+        self._repetitions = params.repetitions
+        self._k = self._az * self._bz
+        self._scaled_list = [bool(v) for v in model.scaled]
+        self._last_basis = None  # (chi, the normalised expansion at chi), see ``_basis``
         tau = model.duration if params.tau is None else params.tau
         self._param_index = self.DeclareNumericParameter(BasicVector(np.concatenate([[tau], goal, start])))
         self._epsilon = self.DeclareVectorInputPort("error_norm", 1)
@@ -251,18 +259,29 @@ class PhaseStoppingDmp(LeafSystem):
         return self._canonical
 
     # -- helpers ---------------------------------------------------------------------------
-    def _forcing(self, x, amplitude):
-        """f_q(chi) of eq. 12 at a scalar phase."""
-        return amplitude * self._model.basis.evaluate_local(x, self._wext)[0] * x
+    def _basis(self, x: float) -> list:
+        """sum_i w_i Psi_i(chi) / sum_i Psi_i(chi) of eq. 12 at a scalar phase chi (n floats):
+        f_q(chi) = D (this) chi. Memoised on the last phase (a pure function of chi): each
+        step needs it at chi_k and chi_{k+1}, and chi_{k+1} is the next step's chi_k, so a
+        step evaluates the kernels once instead of twice (an evaluation is some twenty numpy
+        calls)."""
+        last = self._last_basis
+        if last is not None and last[0] == x:
+            return last[1]
+        value = self._model.basis.evaluate_local(x, self._wext)[0].tolist()
+        self._last_basis = (x, value)
+        return value
 
     def _transition(self, s, tau):
         """(Phi, G0, G1) of eqs. 9-10 over s seconds of nominal time with the input
         u = alpha_z beta_z g + f_q linear over the step: [q; z]_+ = Phi [q; z] + G0 u_k
-        + G1 (u_{k+1} - u_k). Cached by (s, tau): a constant epsilon reuses one."""
+        + G1 (u_{k+1} - u_k). Phi is an array, G0 and G1 lists of floats (for ``_update``).
+        Cached by (s, tau): a constant epsilon reuses one."""
         key = (s, tau)
         hit = self._cache.get(key)
         if hit is None:
-            hit = transformation_step(self._az, self._bz, tau, s)
+            phi, g0, g1 = transformation_step(self._az, self._bz, tau, s)
+            hit = (phi, g0.tolist(), g1.tolist())
             if len(self._cache) > 64:
                 self._cache.clear()
             self._cache[key] = hit
@@ -270,19 +289,29 @@ class PhaseStoppingDmp(LeafSystem):
 
     # -- the step --------------------------------------------------------------------------
     def _update(self, context, discrete_state):
+        # The n-vectors here are a few entries (3 on the ankle), so the step works on plain
+        # floats and lists: in pydrake each numpy call on a 3-vector costs about a
+        # microsecond, a dozen times the float arithmetic. The operations are those of the
+        # vector form (eqs. 9-12, 15-16), element by element in the same order, so the
+        # results are the same to the bit. The one numpy call left, Phi [q; z], is a matrix
+        # product that numpy rounds with fused multiply-adds, which plain floats cannot
+        # reproduce.
         h, n = self._h, self._n
-        x = context.get_discrete_state(self._phase).GetAtIndex(0)
-        y = context.get_discrete_state(self._position).get_value()
-        internal = context.get_discrete_state(self._internal).get_value()
+        states = context.get_discrete_state()
+        (x,) = states.get_value(self._phase).tolist()
+        y = states.get_value(self._position).tolist()
+        internal = states.get_value(self._internal).tolist()
         z = internal[:n]
-        nu_prev, faults, repetition = float(internal[n]), float(internal[n + 1]), float(internal[n + 2])
-        if x <= self._model.xf and repetition + 1 < self._params.repetitions:
-            x, repetition = self._model.x0, repetition + 1  # the next repetition starts
-        p = context.get_numeric_parameter(self._param_index).get_value()
-        tau, g, y0 = float(p[0]), p[1 : n + 1], p[n + 1 :]
+        nu_prev, faults, repetition = internal[n:]
+        if x <= self._xf and repetition + 1 < self._repetitions:
+            x, repetition = self._x0, repetition + 1  # the next repetition starts
+        p = context.get_numeric_parameter(self._param_index).get_value().tolist()
+        tau, g, y0 = p[0], p[1 : n + 1], p[n + 1 :]
         eps = float(self._epsilon.Eval(context)[0])
         if math.isfinite(eps) and eps >= 0.0:
-            nu = phase_stop_nu(eps, self._params.alpha_px)  # eq. 15 as a relative velocity
+            # eq. 15 as a relative velocity: ``phase_stop_nu`` without its argument checks
+            # (eps has just passed them, alpha_px did at construction)
+            nu = 1.0 / (1.0 + self._alpha_px * eps)
         else:
             nu, faults = 0.0, faults + 1.0  # hold the DMP this step
         if self._nu_ext.HasValue(context):
@@ -291,31 +320,42 @@ class PhaseStoppingDmp(LeafSystem):
                 nu *= nu_ext
             else:
                 nu, faults = 0.0, faults + 1.0
-        x_new = self._canonical.step(x, nu, nu_prev, self._model.alpha_x / tau, h).x  # eq. 15
+        x_new = self._canonical.step(x, nu, nu_prev, self._alpha_x / tau, h).x  # eq. 15
         s = nu * h  # nominal time advanced by the transformation system
         if s > 0.0:
-            amplitude = np.where(self._scaled, g - y0, 1.0)  # eq. 12's D
-            base = self._az * self._bz * g
-            u0 = base + self._forcing(x, amplitude)
-            u1 = base + self._forcing(x_new, amplitude)
-            phi, g0, g1 = self._transition(s, tau)
-            state = phi @ np.vstack([y, z]) + np.outer(g0, u0) + np.outer(g1, u1 - u0)  # eqs. 9-10
-            y_new, z_new = state[0], state[1]
+            k, scaled = self._k, self._scaled_list
+            fx, fx_new = self._basis(x), self._basis(x_new)
+            phi, (a0, a1), (b0, b1) = self._transition(s, tau)
+            free = (phi @ np.array((y, z))).tolist()  # Phi [q; z]
+            y_new, z_new = [], []
+            for j in range(n):  # eqs. 9-10 per degree of freedom
+                gj = g[j]
+                amplitude = gj - y0[j] if scaled[j] else 1.0  # eq. 12's D
+                base = k * gj
+                u0 = base + amplitude * fx[j] * x  # alpha_z beta_z g + f_q(chi_k), eq. 12
+                u1 = base + amplitude * fx_new[j] * x_new
+                du = u1 - u0
+                y_new.append(free[0][j] + a0 * u0 + b0 * du)
+                z_new.append(free[1][j] + a1 * u0 + b1 * du)
         else:
-            y_new, z_new = y.copy(), z.copy()
-        v_new = (nu / tau) * z_new
-        if self._params.alpha_py > 0.0:  # eq. 16's coupling, as an exact relaxation over h
-            q_meas = self._measured.Eval(context)
-            if np.all(np.isfinite(q_meas)):
-                pull = q_meas - y_new
-                y_new = y_new + (1.0 - math.exp(-self._params.alpha_py * h / tau)) * pull
-                v_new = v_new + (self._params.alpha_py / tau) * pull
+            y_new, z_new = y, z
+        c = nu / tau
+        v_new = [c * zj for zj in z_new]
+        if self._alpha_py > 0.0:  # eq. 16's coupling, as an exact relaxation over h
+            q_meas = self._measured.Eval(context).tolist()
+            if all(math.isfinite(v) for v in q_meas):
+                alpha_py = self._alpha_py
+                relax = 1.0 - math.exp(-alpha_py * h / tau)
+                rate = alpha_py / tau
+                pull = [qm - yj for qm, yj in zip(q_meas, y_new, strict=True)]
+                y_new = [yj + relax * pj for yj, pj in zip(y_new, pull, strict=True)]
+                v_new = [vj + rate * pj for vj, pj in zip(v_new, pull, strict=True)]
             else:
                 faults += 1.0
         discrete_state.get_mutable_value(self._phase)[0] = x_new
-        discrete_state.set_value(self._position, y_new)
-        discrete_state.set_value(self._velocity, v_new)
-        discrete_state.set_value(self._internal, np.concatenate([z_new, [nu, faults, repetition]]))
+        discrete_state.set_value(self._position, np.array(y_new))
+        discrete_state.set_value(self._velocity, np.array(v_new))
+        discrete_state.set_value(self._internal, np.array([*z_new, nu, faults, repetition]))
 
     # -- context access --------------------------------------------------------------------
     def SetState(self, context, phase: float | None = None, position=None, velocity=None):

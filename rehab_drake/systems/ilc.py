@@ -184,6 +184,10 @@ class IlcOffsetMemory(LeafSystem):
         self._gain = np.array(params.gain)
         self._threshold = np.array(params.threshold)
         self._limit = np.array(params.max_correction)
+        # the same as plain floats, for the step (see ``_update``)
+        self._gain_list = [float(v) for v in params.gain]
+        self._threshold_list = [float(v) for v in params.threshold]
+        self._limit_list = [float(v) for v in params.max_correction]
         start = np.zeros(n) if initial_position is None else np.asarray(initial_position, float)
         if start.shape != (n,) or not np.all(np.isfinite(start)):
             raise ValueError(f"initial_position must be {n} finite numbers, got {initial_position!r}")
@@ -252,24 +256,35 @@ class IlcOffsetMemory(LeafSystem):
         return weights, restore_from
 
     def _update(self, context, discrete_state):
+        # The n-vectors (force error, offset, command: 3 on the ankle) are handled as plain
+        # floats and lists, element by element in the order of the vector form: in pydrake
+        # each numpy call on a 3-vector costs about a microsecond, a dozen times the float
+        # arithmetic. numpy stays where the arrays are long (the M kernels, eq. 19's normal
+        # equations) and for the products it rounds with fused multiply-adds (eq. 18's
+        # offset, the norm of the excess), so the results are the same to the bit. The
+        # update starts from the current state (Drake's DiscreteValues), so the groups that
+        # change only at a repetition's end (the weights, the count) are written only then,
+        # and eq. 19's sums in place.
         m, n = self._m, self._n
-        internal = context.get_discrete_state(self._internal).get_value().copy()
-        q_c = context.get_discrete_state(self._q_c).get_value()
+        states = context.get_discrete_state()
+        internal = states.get_value(self._internal).tolist()
         suspended = self._nu.HasValue(context) and float(self._nu.Eval(context)[0]) == 0.0
         if suspended and internal[6] == 0.0:
             return  # not started yet (the foot settling, the sensor taring): hold the start
         x = float(self._phase.Eval(context)[0])
-        reference = self._reference.Eval(context)
-        e = self._error.Eval(context)
-        if not (math.isfinite(x) and np.all(np.isfinite(reference)) and np.all(np.isfinite(e))):
-            internal[4] += 1.0
-            discrete_state.set_value(self._q_c, q_c)
+        reference = self._reference.Eval(context).tolist()
+        e = self._error.Eval(context).tolist()
+        if not (
+            math.isfinite(x) and all(math.isfinite(v) for v in reference) and all(math.isfinite(v) for v in e)
+        ):
+            internal[4] += 1.0  # the command held (the update starts from it)
             discrete_state.get_mutable_value(self._eps)[0] = math.inf
-            discrete_state.set_value(self._internal, internal)
+            discrete_state.set_value(self._internal, np.array(internal))
             return
-        excess = np.maximum(np.abs(e) - self._threshold, 0.0)
+        excess = [max(abs(ej) - tj, 0.0) for ej, tj in zip(e, self._threshold_list, strict=True)]
+        passed = any(v > 0.0 for v in excess)
         if internal[6] == 0.0 and not suspended:
-            if np.any(excess > 0.0):
+            if passed:
                 k = int(np.argmax(excess))
                 raise RuntimeError(
                     f"IlcOffsetMemory: threshold[{k}] = {self._threshold[k]} is below the force error "
@@ -277,38 +292,41 @@ class IlcOffsetMemory(LeafSystem):
                     f"memory would adapt at rest and hold the phase; raise threshold[{k}] above it"
                 )
             internal[6] = 1.0
-        weights = context.get_discrete_state(self._weights).get_value().copy()
-        restore_from = context.get_discrete_state(self._restore_from).get_value().copy()
-        normal = context.get_discrete_state(self._normal).get_value().copy()
-        reps = context.get_discrete_state(self._reps).GetAtIndex(0)
+        weights = states.get_value(self._weights)
+        normal = discrete_state.get_mutable_value(self._normal)  # A, B of eq. 19, as they are
         x_prev = internal[0]
         if x > x_prev + 1e-12:  # the phase jumped back: a repetition has ended
-            weights, restore_from = self._end_repetition(internal, weights, restore_from, normal)
+            restore_from = states.get_value(self._restore_from).copy()
+            weights, restore_from = self._end_repetition(internal, weights.copy(), restore_from, normal)
+            discrete_state.set_value(self._weights, weights)
+            discrete_state.set_value(self._restore_from, restore_from)
             normal[:] = 0.0
-            reps += 1.0
+            discrete_state.get_mutable_value(self._reps)[0] = states.get_value(self._reps)[0] + 1.0
             x_prev = 1.0
         r = self._regressor(x)
         offset = r @ weights.reshape(m, n)  # eq. 18
-        raw = offset + self._gain * e  # eq. 17's delta, eq. 14's correction
-        correction = np.clip(raw, -self._limit, self._limit)
-        if np.any(correction != raw):
+        gains = self._gain_list  # eq. 17's delta, eq. 14's correction:
+        raw = [oj + gj * ej for oj, gj, ej in zip(offset.tolist(), gains, e, strict=True)]
+        correction = [
+            -lj if v < -lj else lj if v > lj else v for v, lj in zip(raw, self._limit_list, strict=True)
+        ]
+        if correction != raw:
             internal[5] += 1.0
         w = math.log(max(x_prev, x) / x)  # nominal time advanced this step
         if w > 0.0 and not suspended:
-            normal[: m * m] += w * np.outer(r, r).ravel()
-            normal[m * m :] += w * np.outer(r, correction).ravel()
-        if np.any(excess > 0.0) and not suspended:
+            normal[: m * m] += w * np.multiply.outer(r, r).ravel()
+            normal[m * m :] += w * np.multiply.outer(r, correction).ravel()
+        if passed and not suspended:
             internal[1] = 1.0
-            internal[7] = max(internal[7], float(excess.max()))
+            internal[7] = max(internal[7], max(excess))
         internal[0] = x
-        discrete_state.set_value(self._q_c, reference + correction)
+        discrete_state.set_value(
+            self._q_c, np.array([qj + cj for qj, cj in zip(reference, correction, strict=True)])
+        )
         discrete_state.set_value(self._offset, offset)
-        discrete_state.get_mutable_value(self._eps)[0] = float(np.linalg.norm(excess))
-        discrete_state.get_mutable_value(self._reps)[0] = reps
-        discrete_state.set_value(self._weights, weights)
-        discrete_state.set_value(self._restore_from, restore_from)
-        discrete_state.set_value(self._normal, normal)
-        discrete_state.set_value(self._internal, internal)
+        # |excess|; 0 exactly when no entry passes (np.linalg.norm's value there)
+        discrete_state.get_mutable_value(self._eps)[0] = float(np.linalg.norm(excess)) if passed else 0.0
+        discrete_state.set_value(self._internal, np.array(internal))
 
     # -- context access --------------------------------------------------------------------
     def GetWeights(self, context) -> np.ndarray:

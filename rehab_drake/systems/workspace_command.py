@@ -1,6 +1,7 @@
 """The 3-PRS's task-to-joint command of paper 001 (Fig. 6, section 3.1), kept in the workspace."""
 
 import dataclasses as dc
+import math
 
 import numpy as np
 from pydrake.systems.framework import LeafSystem
@@ -168,27 +169,53 @@ class Ankle3PrsWorkspaceCommand(LeafSystem):
 
     # -- the step --------------------------------------------------------------------------
     def _update(self, context, discrete_state):
-        q_prev = context.get_discrete_state(self._position).get_value().copy()
-        p_safe = context.get_discrete_state(self._pose).get_value().copy()
-        counts = context.get_discrete_state(self._counts).get_value().copy()
-        p = np.array(self._input.Eval(context), dtype=float)
-        if not np.all(np.isfinite(p)):
+        # A pose inside the workspace and the rate limit (every step of a normal run) is
+        # handled in plain floats: in pydrake each numpy call on a 3-vector costs about a
+        # microsecond, a dozen times the float arithmetic, and ``Ankle3PrsKinematics.inverse``
+        # spends more on checking and reshaping its argument than on its scalar IK, so the
+        # step calls that scalar IK (``inverse_one``) and falls back on ``inverse`` when it
+        # declines the pose, as ``inverse`` itself does. The arithmetic is the same, element by
+        # element, so the results are the same to the bit. The update starts from the current
+        # state (Drake's DiscreteValues), so the counts are written only when they change.
+        states = context.get_discrete_state()
+        q_prev = states.get_value(self._position).tolist()
+        p = self._input.Eval(context).tolist()
+        if not all(math.isfinite(v) for v in p):
+            counts = states.get_value(self._counts).copy()
             counts[2] += 1.0  # hold the last command
-            pose, q = p_safe, q_prev
+            discrete_state.set_value(self._counts, counts)
+            discrete_state.set_value(self._velocity, np.zeros(3))
+            return  # the position and the pose are held (the update starts from them)
+        q = self._kin.inverse_one(p[0], p[1], p[2])
+        if q is None:
+            q = self._ik(np.array(p))
+        if q is not None:
+            q = q.tolist()
+        dq_max = self._dq_max
+        if q is not None and max(abs(a - b) for a, b in zip(q, q_prev, strict=True)) <= dq_max:
+            pose = p  # reachable and within the rate limit: passes through unchanged
         else:
-            pose, q = p, self._ik(p)
+            p_safe = states.get_value(self._pose).copy()
+            q_prev_arr = np.array(q_prev)
+            counts = states.get_value(self._counts).copy()
+            pose = np.array(p)
             if q is None:  # clamp to the workspace's edge along p_safe -> p
                 counts[0] += 1.0
-                pose, q = self._bisect(p_safe, q_prev, p, lambda _: True)
-            if np.max(np.abs(q - q_prev)) > self._dq_max:  # joint-rate limit along the segment
+                pose, q = self._bisect(p_safe, q_prev_arr, pose, lambda _: True)
+                q = q.tolist()
+            if max(abs(a - b) for a, b in zip(q, q_prev, strict=True)) > dq_max:  # joint-rate limit
                 counts[1] += 1.0
                 pose, q = self._bisect(
-                    p_safe, q_prev, pose, lambda qs: np.max(np.abs(qs - q_prev)) <= self._dq_max
+                    p_safe, q_prev_arr, pose, lambda qs: np.max(np.abs(qs - q_prev_arr)) <= dq_max
                 )
-        discrete_state.set_value(self._position, q)
-        discrete_state.set_value(self._velocity, (q - q_prev) / self._h)
-        discrete_state.set_value(self._pose, pose)
-        discrete_state.set_value(self._counts, counts)
+                q = q.tolist()
+            discrete_state.set_value(self._counts, counts)
+        h = self._h
+        discrete_state.set_value(self._position, np.array(q))
+        discrete_state.set_value(
+            self._velocity, np.array([(a - b) / h for a, b in zip(q, q_prev, strict=True)])
+        )
+        discrete_state.set_value(self._pose, np.array(pose))
 
     # -- context access --------------------------------------------------------------------
     def SetPose(self, context, pose):

@@ -300,7 +300,7 @@ class Ankle3PrsKinematics:
         """
         P, single = self._as_poses(pose)
         if single:
-            q = self._inverse_one(float(P[0, 0]), float(P[0, 1]), float(P[0, 2]))
+            q = self.inverse_one(float(P[0, 0]), float(P[0, 1]), float(P[0, 2]))
             if q is not None:
                 return q
         try:
@@ -312,10 +312,11 @@ class Ankle3PrsKinematics:
             raise ValueError(str(e).replace("pose", f"pose {P[0]}", 1)) from None
         return q[0] if single else q
 
-    def _inverse_one(self, z, beta, gamma):
-        """``inverse`` of one pose in scalar arithmetic (the 100 Hz command's path, several
-        times faster than the vectorised one, the same to rounding); None when the pose is
-        unreachable, so that the vectorised path raises its message."""
+    def inverse_one(self, z: float, beta: float, gamma: float):
+        """``inverse`` of one pose [z, beta, gamma] in scalar arithmetic (the 100 Hz
+        command's path, several times faster than the vectorised one, the same to rounding):
+        q (a (3,) array), or None when the pose is unreachable (``inverse`` then raises the
+        message naming the leg)."""
         g = self.geometry
         sb, cb, sg, cg = math.sin(beta), math.cos(beta), math.sin(gamma), math.cos(gamma)
         phi = math.atan2(sb * sg, cb + cg)
