@@ -300,3 +300,17 @@ def test_bad_parameters_and_sizes():
     stop.SetRestPose(ctx, [0.1, 0.0, 0.0])
     np.testing.assert_array_equal(stop.GetRestPose(ctx), [0.1, 0.0, 0.0])
     assert stop.GetMode(ctx) == SoftEmergencyStop.FOLLOW and stop.GetFaultCount(ctx) == 0
+
+
+def test_released_while_the_command_is_not_finite_waits_at_rest_for_a_finite_one():
+    """The button released (t = 4) during a NaN exercise command (3.9-4.3 s): the stop keeps
+    travelling to rest (counted) and returns only from the first finite command; the
+    position never becomes non-finite."""
+    out = Run(presses=((2.0, 4.0),), bad_command=((3.9, 4.3),), duration=14.0)
+    t, q, mode = out["t"], out["position"], out["mode"][:, 0]
+    assert np.all(np.isfinite(q)) and np.all(np.isfinite(out["velocity"]))
+    released_bad = (t > 4.005) & (t < 4.3)
+    assert np.all(mode[released_bad] == SoftEmergencyStop.TO_REST)
+    assert SoftEmergencyStop.BACK in mode[(t > 4.3) & (t < 4.4)]
+    assert out["faults"] == 40  # every NaN sample counted, none held (mode 1 throughout)
+    assert mode[-1] == SoftEmergencyStop.FOLLOW

@@ -110,7 +110,9 @@ class SoftEmergencyStop(LeafSystem):
       is needed (modes 0, 2 and 3), holds the last command (velocity 0, nu = 0) and is
       counted (``GetFaultCount``). The next finite sample goes to rest (button pressed) or
       returns smoothly to the exercise's command (released), so recovery makes no jump. In
-      mode 1 a non-finite exercise command is counted but the travel to rest goes on.
+      mode 1 a non-finite exercise command is counted but the travel to rest goes on, also
+      once the button is released: the return starts at the first finite command (a return
+      toward a NaN target would send NaN on).
 
     Connecting the exercise: ``relative_velocity`` goes to the exercise's relative velocity
     (``ReversibleDmp``'s input; with an exercise that slows its own phase, multiply the two).
@@ -171,6 +173,7 @@ class SoftEmergencyStop(LeafSystem):
         self._phi, self._g0, self._g1 = transformation_step(
             params.alpha_z, params.beta_z, params.tau, params.time_step
         )
+        self._g0_list, self._g1_list = self._g0.tolist(), self._g1.tolist()
         self._goal_decay = math.exp(-params.alpha_g * params.time_step / params.tau)
         self._rest_index = self.DeclareNumericParameter(BasicVector(rest))
         self._button = self.DeclareVectorInputPort("button", 1)
@@ -202,83 +205,110 @@ class SoftEmergencyStop(LeafSystem):
         return self._n
 
     # -- helpers ---------------------------------------------------------------------------
+    # The n-vectors here are a few entries (3 on the ankle), so the step works on plain
+    # floats and lists: in pydrake each numpy call on a 3-vector costs about a microsecond, a
+    # dozen times the float arithmetic. The operations are those of the vector form, element
+    # by element in the same order, so the results are the same to the bit. The one numpy
+    # call left, Phi [y; z], is a matrix product that numpy rounds with fused multiply-adds,
+    # which plain floats cannot reproduce.
     def _dmp_start(self, y, v, a):
         """(z, g) that give the stop DMP the command's velocity v and acceleration a at y:
-        z = tau v, and eq. 9's y'' = alpha_z (beta_z (g - y) - z) / tau^2 = a."""
+        z = tau v, and eq. 9's y'' = alpha_z (beta_z (g - y) - z) / tau^2 = a (lists)."""
         p = self._params
-        z = p.tau * v
-        return z, y + (p.tau**2 * a / p.alpha_z + z) / p.beta_z
+        tau, tau2 = p.tau, p.tau**2
+        z = [tau * vj for vj in v]
+        g = [yj + (tau2 * aj / p.alpha_z + zj) / p.beta_z for yj, aj, zj in zip(y, a, z, strict=True)]
+        return z, g
 
     def _dmp_step(self, y, z, g, target):
         """One exact step of eqs. 9-10 with f_q = 0 while the goal relaxes toward ``target``.
-        Returns (y, z, g, velocity, acceleration) after the step."""
+        Returns (y, z, g, velocity, acceleration) after the step, as lists."""
         p = self._params
-        g_new = target + (g - target) * self._goal_decay
-        k = p.alpha_z * p.beta_z
-        u0, u1 = k * g, k * g_new
-        state = self._phi @ np.vstack([y, z]) + np.outer(self._g0, u0) + np.outer(self._g1, u1 - u0)
-        y_new, z_new = state[0], state[1]
-        acc = p.alpha_z * (p.beta_z * (g_new - y_new) - z_new) / p.tau**2
-        return y_new, z_new, g_new, z_new / p.tau, acc
+        decay, tau, tau2 = self._goal_decay, p.tau, p.tau**2
+        alpha_z, beta_z = p.alpha_z, p.beta_z
+        k = alpha_z * beta_z
+        (a0, a1), (b0, b1) = self._g0_list, self._g1_list
+        free = (self._phi @ np.array((y, z))).tolist()  # Phi [y; z]
+        y_new, z_new, g_new, acc = [], [], [], []
+        for j in range(self._n):
+            gj, tj = g[j], target[j]
+            gn = tj + (gj - tj) * decay  # the goal filter, exact over the step
+            u0, u1 = k * gj, k * gn
+            du = u1 - u0
+            yn = free[0][j] + a0 * u0 + b0 * du  # eqs. 9-10 with u = alpha_z beta_z g
+            zn = free[1][j] + a1 * u0 + b1 * du
+            y_new.append(yn)
+            z_new.append(zn)
+            g_new.append(gn)
+            acc.append(alpha_z * (beta_z * (gn - yn) - zn) / tau2)
+        return y_new, z_new, g_new, [zj / tau for zj in z_new], acc
 
     # -- the step --------------------------------------------------------------------------
     def _update(self, context, discrete_state):
         n, h, p = self._n, self._h, self._params
-        y = context.get_discrete_state(self._position).get_value().copy()
-        v = context.get_discrete_state(self._velocity).get_value().copy()
-        nu = float(context.get_discrete_state(self._nu).GetAtIndex(0))
-        mode = int(round(context.get_discrete_state(self._mode).GetAtIndex(0)))
-        internal = context.get_discrete_state(self._internal).get_value().copy()
-        z, g, a, rem = (internal[i * n : (i + 1) * n].copy() for i in range(4))
-        sigma, faults, started = float(internal[4 * n]), internal[4 * n + 1], internal[4 * n + 2]
-        rest = context.get_numeric_parameter(self._rest_index).get_value()
+        states = context.get_discrete_state()
+        y = states.get_value(self._position).tolist()
+        v = states.get_value(self._velocity).tolist()
+        (mode_old,) = states.get_value(self._mode).tolist()
+        mode = int(round(mode_old))
+        internal = states.get_value(self._internal).tolist()
+        z, g, a, rem = internal[:n], internal[n : 2 * n], internal[2 * n : 3 * n], internal[3 * n : 4 * n]
+        sigma, faults, started = internal[4 * n :]
         b = float(self._button.Eval(context)[0])
-        q = self._command.Eval(context)
-        q_ok = bool(np.all(np.isfinite(q)))
+        q = self._command.Eval(context).tolist()
+        q_ok = all(math.isfinite(qj) for qj in q)
+        zeros = [0.0] * n
 
         if not math.isfinite(b) or (not q_ok and (mode != self.TO_REST or not started)):
             faults += 1.0  # hold the last command; the exercise is held too
-            mode, v, a, z, g, nu = self.FAULT, np.zeros(n), np.zeros(n), np.zeros(n), y.copy(), 0.0
+            mode, v, a, z, g, nu = self.FAULT, zeros, zeros, zeros, y, 0.0
         else:
             if not q_ok:
                 faults += 1.0  # counted; the travel to rest does not need the command
             if not started:  # the first command is the starting pose, at rest
-                y, v, a, started = q.copy(), np.zeros(n), np.zeros(n), 1.0
+                y, v, a, started = q, zeros, zeros, 1.0
             pressed = b >= 0.5
             if pressed and mode != self.TO_REST:
                 if mode != self.BACK:  # the DMP takes over from the command as it moves
                     z, g = self._dmp_start(y, v, a)
                 mode = self.TO_REST
-            elif not pressed and mode in (self.TO_REST, self.FAULT):
+            elif not pressed and mode in (self.TO_REST, self.FAULT) and q_ok:
+                # (released with a non-finite exercise command: the travel to rest goes on
+                # until the command to return to is finite)
                 if mode == self.FAULT:
-                    z, g = np.zeros(n), y.copy()
+                    z, g = zeros, y
                 mode = self.BACK
             if mode in (self.TO_REST, self.BACK):
-                target = rest if mode == self.TO_REST else q
+                if mode == self.TO_REST:
+                    target = context.get_numeric_parameter(self._rest_index).get_value().tolist()
+                else:
+                    target = q
                 y_new, z, g, v_new, a = self._dmp_step(y, z, g, target)
                 nu = 0.0
-                if mode == self.BACK and (
-                    np.max(np.abs(y_new - q)) <= p.arrive_tol
-                    and np.max(np.abs(v_new)) <= p.arrive_tol_velocity
+                if mode == self.BACK and (  # all(<=) is np.max(..) <=, False on a NaN as well
+                    all(abs(yj - qj) <= p.arrive_tol for yj, qj in zip(y_new, q, strict=True))
+                    and all(abs(vj) <= p.arrive_tol_velocity for vj in v_new)
                 ):
-                    mode, rem, sigma = self.HAND_BACK, y_new - q, 0.0
+                    mode, rem, sigma = self.HAND_BACK, [yj - qj for yj, qj in zip(y_new, q, strict=True)], 0.0
             else:
                 if mode == self.HAND_BACK:
                     sigma = min(sigma + h / p.handback_time, 1.0)
                     s = _smoothstep(sigma)
-                    y_new, nu = q + (1.0 - s) * rem, s
+                    y_new = [qj + (1.0 - s) * rj for qj, rj in zip(q, rem, strict=True)]
+                    nu = s
                     if sigma >= 1.0:
-                        mode, rem = self.FOLLOW, np.zeros(n)
+                        mode, rem = self.FOLLOW, zeros
                 else:
-                    y_new, nu = q.copy(), 1.0
-                v_new = (y_new - y) / h
-                a = (v_new - v) / h
+                    y_new, nu = q, 1.0
+                v_new = [(yn - yj) / h for yn, yj in zip(y_new, y, strict=True)]
+                a = [(vn - vj) / h for vn, vj in zip(v_new, v, strict=True)]
             y, v = y_new, v_new
-        discrete_state.set_value(self._position, y)
-        discrete_state.set_value(self._velocity, v)
+        discrete_state.set_value(self._position, np.array(y))
+        discrete_state.set_value(self._velocity, np.array(v))
         discrete_state.get_mutable_value(self._nu)[0] = nu
-        discrete_state.get_mutable_value(self._mode)[0] = float(mode)
-        discrete_state.set_value(self._internal, np.concatenate([z, g, a, rem, [sigma, faults, started]]))
+        if mode != mode_old:  # the update starts from the current state (Drake's DiscreteValues)
+            discrete_state.get_mutable_value(self._mode)[0] = float(mode)
+        discrete_state.set_value(self._internal, np.array([*z, *g, *a, *rem, sigma, faults, started]))
 
     # -- context access --------------------------------------------------------------------
     def SetState(self, context, position):
