@@ -93,8 +93,11 @@ class AnkleIlcScenario:
             real time against 7.0x at 2 ms (benchmarks/bench_ankle_ilc.py, 4 repetitions);
             Fig. 9's peak forces move by at most 0.1 N (0.6 %) from the 2 ms run's and the
             same repetition is the first under the threshold; the joints track within
-            0.036 mm RMSE (0.015 mm at 2 ms). The injured foot needs 2 ms
-            (docs/ankle_3prs.md: 2.1e-5 m at 5 ms).
+            0.036 mm RMSE (0.015 mm at 2 ms). On this exercise an injured foot keeping
+            half its ranges or more stays under 8.1e-6 m at 5 ms (measured over the
+            population's extremes: Table 1's smallest ranges, moments at +2 SD, 43-114 kg;
+            a fraction of 0.3 reached 1.04e-5 m); motions deeper into an injured ankle's
+            limits need 2 ms (docs/ankle_3prs.md: 2.1e-5 m at 5 ms).
         simulator_config, visualization, random_seed: Drake's configs and the noise seed
             (also the seed of injected noise bursts).
         safety: the protective-stop supervisor (SafetySupervisor), the last system before
