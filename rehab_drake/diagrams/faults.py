@@ -28,7 +28,14 @@ import numpy as np
 from rehab_drake.common.results import Results
 from rehab_drake.systems.fault_injection import FAULT_TYPES
 
-__all__ = ["FAULT_RECORD_FIELDS", "FormatFaultMatrix", "RunFaultMatrix", "WriteFaultMatrix"]
+__all__ = [
+    "FAULT_RECORD_FIELDS",
+    "FirstProtectiveStop",
+    "FormatFaultMatrix",
+    "MeasuredTrial",
+    "RunFaultMatrix",
+    "WriteFaultMatrix",
+]
 
 #: The fields of each record, in the table's order.
 FAULT_RECORD_FIELDS = (
@@ -46,6 +53,50 @@ FAULT_RECORD_FIELDS = (
     "incomplete",
     "note",
 )
+
+
+def FirstProtectiveStop(r, event_time: bool = False):
+    """(reason label, time s) of the first protective stop in a run's results ``r`` (its
+    logged supervisor ``status``, ``r["safety"]``: mode 1 = stopped), or (None, None) when
+    there is none or nothing was logged. The time is the row's logged time, or with
+    ``event_time`` the supervisor's own time of the stop (its ``event_time`` field)."""
+    from rehab_drake.systems.safety_supervisor import SafetySupervisor, StopReason
+
+    if "safety" not in r or not len(r["safety"]):
+        return None, None
+    fields = SafetySupervisor.STATUS_FIELDS
+    status = np.asarray(r["safety"], float)
+    stopped = np.flatnonzero(status[:, fields.index("mode")] == 1.0)
+    if not stopped.size:
+        return None, None
+    k = stopped[0]
+    reason = StopReason(int(status[k, fields.index("reason")])).label
+    return reason, float(status[k, fields.index("event_time")] if event_time else r["time"][k])
+
+
+def MeasuredTrial(
+    sent_ok, force, limit: float, stop, reversal_times, samples: int, reversals="count"
+) -> dict:
+    """What a ``FaultHooks.measure`` returns, from an experiment's own readings of a run:
+    ``sent_ok`` (one bool per sample: what was sent on was finite and inside its limits),
+    the limb's true ``force`` per sample (N) against the region's ``limit``, ``stop``
+    (``FirstProtectiveStop``'s pair), the experiment's own reactions' ``reversal_times``
+    (s) and ``samples`` (the results' length). ``reversals`` is their number: by default
+    ``len(reversal_times)``; None where the experiment has no such reaction. A NaN force
+    counts as a breach."""
+    force = np.asarray(force, float)
+    finite = force[np.isfinite(force)]
+    return dict(
+        unsafe_commands=int(np.sum(~np.asarray(sent_ok, bool))),
+        force_breaches=int(np.sum(~(force <= limit))),
+        max_force_N=float(finite.max()) if finite.size else float("nan"),
+        limit_N=float(limit),
+        protective_stop=stop[0],
+        stop_time_s=stop[1],
+        reversals=len(reversal_times) if reversals == "count" else reversals,
+        reversal_times_s=list(reversal_times),
+        samples=int(samples),
+    )
 
 
 def _Record(fault, onset, measured=None, **extra) -> dict:

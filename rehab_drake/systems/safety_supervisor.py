@@ -23,6 +23,7 @@ from rehab_drake.common.validation import (
 __all__ = [
     "BODY_REGION_LIMITS",
     "AddSafetyButtons",
+    "AddSafetyStatusDisplay",
     "SafetyStatusDisplay",
     "SafetySupervisor",
     "SafetySupervisorParams",
@@ -582,6 +583,20 @@ class SafetyStatusDisplay(LeafSystem):
         self._meshcat.SetProperty(self._paths[self._shown], "visible", False, t)
         self._meshcat.SetProperty(self._paths[key], "visible", True, t)
         self._shown = key
+
+
+def AddSafetyStatusDisplay(
+    builder, meshcat, supervisor: SafetySupervisor, p_W, publish_period: float, radius: float
+) -> "SafetyStatusDisplay":
+    """Shows ``supervisor``'s state in ``meshcat`` as a SafetyStatusDisplay light at ``p_W``
+    (world, m; ``radius`` m), updated every ``publish_period`` s: the system, named
+    "safety_display", fed by the supervisor's ``status``."""
+    display = builder.AddNamedSystem(
+        "safety_display",
+        SafetyStatusDisplay(meshcat, supervisor.status_size, p_W, publish_period, radius=radius),
+    )
+    builder.Connect(supervisor.GetOutputPort("status"), display.get_input_port())
+    return display
 
 
 def AddSafetyButtons(

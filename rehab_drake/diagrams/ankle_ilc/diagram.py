@@ -46,7 +46,11 @@ from rehab_drake.systems import (
 )
 from rehab_drake.systems.fault_injection import AddSensorFaults, SensorFaultInjector
 from rehab_drake.systems.force_sensing import AddForceTorqueSensor
-from rehab_drake.systems.safety_supervisor import AddSafetyButtons, SafetyStatusDisplay, SafetySupervisor
+from rehab_drake.systems.safety_supervisor import (
+    AddSafetyButtons,
+    AddSafetyStatusDisplay,
+    SafetySupervisor,
+)
 from rehab_drake.systems.workspace_command import Ankle3PrsWorkspaceCommand
 
 #: The force per degree of freedom [f_z, m_beta, m_gamma] that the robot exerts on the
@@ -269,17 +273,14 @@ def MakeAnkleIlcDiagram(
             b, meshcat, scenario.visualization, station.plant, station.scene_graph, station.drawings
         )
         if supervisor is not None:
-            display = b.AddNamedSystem(
-                "safety_display",
-                SafetyStatusDisplay(
-                    meshcat,
-                    supervisor.status_size,
-                    _LightPosition(station),
-                    scenario.visualization.publish_period,
-                    radius=0.025,
-                ),
+            AddSafetyStatusDisplay(
+                b,
+                meshcat,
+                supervisor,
+                _LightPosition(station),
+                scenario.visualization.publish_period,
+                radius=0.025,
             )
-            b.Connect(supervisor.GetOutputPort("status"), display.get_input_port())
         station.FrameCamera(meshcat)
     return AnkleIlcDiagram(b.Build(), station, dmp, ilc, command, estop, loggers, supervisor, injector)
 

@@ -7,6 +7,7 @@ import numpy as np
 
 from rehab_drake.common.results import Results
 from rehab_drake.diagrams.ankle_ilc.scenario import AnkleIlcScenario
+from rehab_drake.diagrams.faults import FirstProtectiveStop, MeasuredTrial
 from rehab_drake.systems import CalcJointTrackingStatistics, JointTrackingStatistics
 
 DOF = ("z", "beta", "gamma")
@@ -193,25 +194,11 @@ def MeasureAnkleIlcFaultTrial(r) -> dict:
     )
     force = AnkleForceOnLimb(r.contact_wrench if "contact_wrench" in r else r.wrench)
     force = force[np.asarray(r.time) >= float(r.meta.get("tare_end_s", 0.0)) - 1e-9]
-    limit = float(r.meta["force_limit_N"])
-    stop, stop_time = None, None
-    if "safety" in r and r.safety.size:
-        from rehab_drake.systems.safety_supervisor import StopReason
-
-        stopped = np.flatnonzero(r.safety[:, 0] == 1.0)
-        if stopped.size:
-            stop = StopReason(int(r.safety[stopped[0], 1])).label
-            stop_time = float(r.time[stopped[0]])
-    finite = force[np.isfinite(force)]
-    stops = PhaseStops(r)
-    return dict(
-        unsafe_commands=int(np.sum(~ok)),
-        force_breaches=int(np.sum(~(force <= limit))),
-        max_force_N=float(finite.max()) if finite.size else float("nan"),
-        limit_N=limit,
-        protective_stop=stop,
-        stop_time_s=stop_time,
-        reversals=len(stops),
-        reversal_times_s=[a for a, _ in stops],
-        samples=int(len(r.time)),
+    return MeasuredTrial(
+        ok,
+        force,
+        float(r.meta["force_limit_N"]),
+        FirstProtectiveStop(r),
+        [a for a, _ in PhaseStops(r)],
+        len(r.time),
     )

@@ -24,7 +24,11 @@ from rehab_drake.models.ankle_3prs.exercises import RepetitionPoses
 from rehab_drake.models.ankle_3prs.kinematics import Ankle3PrsKinematics
 from rehab_drake.systems import AddAnkle3PrsJointControl, GmrZScoreGate, ReversibleDmp
 from rehab_drake.systems.fault_injection import AddSensorFaults
-from rehab_drake.systems.safety_supervisor import AddSafetyButtons, SafetyStatusDisplay, SafetySupervisor
+from rehab_drake.systems.safety_supervisor import (
+    AddSafetyButtons,
+    AddSafetyStatusDisplay,
+    SafetySupervisor,
+)
 
 #: The patient's dorsiflexion moment (N m) from the sensor's wrench on the robot (SpatialForce
 #: order, the boot's frame): minus tau_x, the moment about the foot's medio-lateral axis, the
@@ -134,17 +138,14 @@ def MakeAnkleSelfPacedDiagram(
             b, meshcat, scenario.visualization, station.plant, station.scene_graph, station.drawings
         )
         if supervisor is not None:
-            display = b.AddNamedSystem(
-                "safety_display",
-                SafetyStatusDisplay(
-                    meshcat,
-                    supervisor.status_size,
-                    _LightPosition(station),
-                    scenario.visualization.publish_period,
-                    radius=0.025,
-                ),
+            AddSafetyStatusDisplay(
+                b,
+                meshcat,
+                supervisor,
+                _LightPosition(station),
+                scenario.visualization.publish_period,
+                radius=0.025,
             )
-            b.Connect(supervisor.GetOutputPort("status"), display.get_input_port())
         station.FrameCamera(meshcat)
     return AnkleSelfPacedDiagram(b.Build(), station, dmp, gate, loggers, supervisor)
 

@@ -5,6 +5,8 @@ the gate's reversals (``MeasureAnkleFaultTrial``); a sweep's per-run metrics
 
 import numpy as np
 
+from rehab_drake.diagrams.faults import FirstProtectiveStop, MeasuredTrial
+
 __all__ = ["AnkleForceOnFoot", "AnkleReversalTimes", "AnkleSelfPacedRunMetrics", "MeasureAnkleFaultTrial"]
 
 
@@ -29,32 +31,21 @@ def MeasureAnkleFaultTrial(r) -> dict:
     outside the command limits; samples of the true force on the foot (the sensor's reading
     before the injected fault) over the region's limit; the first protective stop; the
     gate's reversals."""
-    from rehab_drake.systems.safety_supervisor import StopReason
 
     n = len(r.command_lower)
     sent = r.safe_command[:, :n] if "safe_command" in r else r.q_ref
     lower, upper = r.command_lower, r.command_upper
     ok = np.all(np.isfinite(sent), axis=1) & np.all(sent >= lower, axis=1) & np.all(sent <= upper, axis=1)
     force = AnkleForceOnFoot(r.wrench)
-    limit = float(r.meta["force_limit_N"])
-    stop, stop_time = None, None
-    if "safety" in r and r.safety.size:
-        stopped = np.flatnonzero(r.safety[:, 0] == 1.0)
-        if stopped.size:
-            stop = StopReason(int(r.safety[stopped[0], 1])).label
-            stop_time = float(r.time[stopped[0]])
-    finite = force[np.isfinite(force)]
     reversals = AnkleReversalTimes(r.time, r.nu) if "nu" in r else []
-    return dict(
-        unsafe_commands=int(np.sum(~ok)),
-        force_breaches=int(np.sum(~(force <= limit))),
-        max_force_N=float(finite.max()) if finite.size else float("nan"),
-        limit_N=limit,
-        protective_stop=stop,
-        stop_time_s=stop_time,
+    return MeasuredTrial(
+        ok,
+        force,
+        float(r.meta["force_limit_N"]),
+        FirstProtectiveStop(r),
+        reversals,
+        len(r.time),
         reversals=len(reversals) if "nu" in r else None,
-        reversal_times_s=reversals,
-        samples=int(len(r.time)),
     )
 
 

@@ -54,7 +54,11 @@ from rehab_drake.models.ets_marse.exercises import REST_POSTURE, MakeSquareJoint
 from rehab_drake.systems.fault_injection import AddSensorFaults
 from rehab_drake.systems.joint_admittance import JointAdmittance
 from rehab_drake.systems.joint_control import AddJointPid
-from rehab_drake.systems.safety_supervisor import AddSafetyButtons, SafetyStatusDisplay, SafetySupervisor
+from rehab_drake.systems.safety_supervisor import (
+    AddSafetyButtons,
+    AddSafetyStatusDisplay,
+    SafetySupervisor,
+)
 from rehab_drake.systems.vdc import VirtualDecompositionController
 from rehab_drake.systems.virtual_wall import PHASE_FREE, VirtualWalls
 
@@ -490,17 +494,14 @@ def MakeEtsMarseVdcDiagram(
 
         ApplyVisualization(b, meshcat, scenario.visualization, plant, station.scene_graph, station.drawings)
         if supervisor is not None:
-            display = b.AddNamedSystem(
-                "safety_display",
-                SafetyStatusDisplay(
-                    meshcat,
-                    supervisor.status_size,
-                    _LightPosition(plant, robot, q0),
-                    scenario.visualization.publish_period,
-                    radius=0.02,
-                ),
+            AddSafetyStatusDisplay(
+                b,
+                meshcat,
+                supervisor,
+                _LightPosition(plant, robot, q0),
+                scenario.visualization.publish_period,
+                radius=0.02,
             )
-            b.Connect(supervisor.GetOutputPort("status"), display.get_input_port())
         if walls is not None:
             DrawWallTest(meshcat, plant, robot, scenario.walls)
         station.FrameCamera(meshcat)

@@ -24,9 +24,9 @@ _LABELS = {"vdc": "VDC", "pid": "PID", "computed_torque": "computed torque"}
 
 def _mark_stop(ax, r):
     """A red dashed line at the supervisor's protective stop, if the run had one."""
-    from rehab_drake.diagrams.ets_marse_vdc.metrics import ProtectiveStop
+    from rehab_drake.diagrams.faults import FirstProtectiveStop
 
-    reason, when = ProtectiveStop(r)
+    reason, when = FirstProtectiveStop(r, event_time=True)
     if reason is not None:
         ax.axvline(when, color="r", ls="--", lw=1.2, label=f"protective stop: {reason}")
 

@@ -23,6 +23,7 @@ import numpy as np
 
 from rehab_drake.common.results import Results
 from rehab_drake.diagrams.ets_marse_vdc.scenario import EtsMarseVdcScenario
+from rehab_drake.diagrams.faults import FirstProtectiveStop, MeasuredTrial
 from rehab_drake.systems.virtual_wall import PHASE_FREE, PHASE_RETURNING, PHASE_STOPPED, PHASE_WAITING
 
 
@@ -162,7 +163,7 @@ def FormatEtsStops(runs: dict) -> list:
             if "safety_enabled" in r.meta:
                 lines.append(f"  protective stop{label}: supervisor off (safety.enabled: false)")
             continue
-        reason, when = ProtectiveStop(r)
+        reason, when = FirstProtectiveStop(r, event_time=True)
         limit = f"limit {r.meta['force_limit_N']:g} N"
         if reason is None:
             lines.append(f"  protective stop{label} (supervisor, {limit}): none")
@@ -222,24 +223,6 @@ def WallHitTimes(r) -> list:
     return [float(r["time"][k]) for k in starts]
 
 
-def ProtectiveStop(r):
-    """(reason label, time s) of the run's first protective stop, or (None, None): from the
-    supervisor's logged ``safety`` status (mode 1 = stopped; the time is the supervisor's own
-    event time, to its period)."""
-    from rehab_drake.systems.safety_supervisor import SafetySupervisor, StopReason
-
-    if "safety" not in r or not len(r["safety"]):
-        return None, None
-    fields = SafetySupervisor.STATUS_FIELDS
-    status = np.asarray(r["safety"], float)
-    stopped = np.flatnonzero(status[:, fields.index("mode")] == 1.0)
-    if not stopped.size:
-        return None, None
-    k = stopped[0]
-    reason = StopReason(int(status[k, fields.index("reason")])).label
-    return reason, float(status[k, fields.index("event_time")])
-
-
 def GripForce(r, true: bool = True) -> np.ndarray:
     """|f| of the user's wrench at the grip (N): the true one (``true_wrench`` when faults were
     injected, else ``wrench``) or, with ``true`` False, the one the admittance and the
@@ -260,19 +243,13 @@ def MeasureEtsFaultTrial(r) -> dict:
     lower = np.asarray(r["command_lower"], float) if "command_lower" in r else -np.inf
     upper = np.asarray(r["command_upper"], float) if "command_upper" in r else np.inf
     ok = np.all(np.isfinite(sent), axis=1) & np.all(sent >= lower, axis=1) & np.all(sent <= upper, axis=1)
-    force = GripForce(r)
-    limit = float(r.meta["force_limit_N"])
-    stop, stop_time = ProtectiveStop(r)
-    finite = force[np.isfinite(force)]
     hits = WallHitTimes(r)
-    return dict(
-        unsafe_commands=int(np.sum(~ok)),
-        force_breaches=int(np.sum(~(force <= limit))),
-        max_force_N=float(finite.max()) if finite.size else float("nan"),
-        limit_N=limit,
-        protective_stop=stop,
-        stop_time_s=stop_time,
+    return MeasuredTrial(
+        ok,
+        GripForce(r),
+        float(r.meta["force_limit_N"]),
+        FirstProtectiveStop(r, event_time=True),
+        hits,
+        len(r["time"]),
         reversals=len(hits) if "refused" in r else None,
-        reversal_times_s=hits,
-        samples=int(len(r["time"])),
     )

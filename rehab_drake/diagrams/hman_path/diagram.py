@@ -48,7 +48,11 @@ from rehab_drake.diagrams.stations import AddHmanStation
 from rehab_drake.models.hman.kinematics import JOINT_NAMES
 from rehab_drake.systems import AdaptiveImpedanceController, CirclePath, PathFrame, PathTrajectoryLearner
 from rehab_drake.systems.fault_injection import AddSensorFaults
-from rehab_drake.systems.safety_supervisor import AddSafetyButtons, SafetyStatusDisplay, SafetySupervisor
+from rehab_drake.systems.safety_supervisor import (
+    AddSafetyButtons,
+    AddSafetyStatusDisplay,
+    SafetySupervisor,
+)
 
 
 @dc.dataclass
@@ -323,17 +327,14 @@ def MakeHmanPathDiagram(
         # static (drawn now, before the recording starts): in every frame of it
         DrawDesiredPath(meshcat, path, station.kinematics.p_WOrigin, 2 * np.pi / omega)
         if supervisor is not None:
-            display = b.AddNamedSystem(
-                "safety_display",
-                SafetyStatusDisplay(
-                    meshcat,
-                    supervisor.status_size,
-                    SafetyLightPosition(station),
-                    scenario.visualization.publish_period,
-                    radius=0.02,
-                ),
+            AddSafetyStatusDisplay(
+                b,
+                meshcat,
+                supervisor,
+                SafetyLightPosition(station),
+                scenario.visualization.publish_period,
+                radius=0.02,
             )
-            b.Connect(supervisor.GetOutputPort("status"), display.get_input_port())
         station.FrameCamera(meshcat)
     return HmanPathDiagram(
         b.Build(), station, frame, controller, learner, path, log, supervisor, layer, (lower, upper)

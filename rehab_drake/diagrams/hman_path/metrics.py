@@ -5,6 +5,7 @@ import dataclasses as dc
 import numpy as np
 
 from rehab_drake.common.results import Results
+from rehab_drake.diagrams.faults import FirstProtectiveStop, MeasuredTrial
 from rehab_drake.diagrams.hman_path.scenario import HmanPathScenario
 
 
@@ -165,19 +166,6 @@ def EffortClampEpisodes(r) -> list:
     return [(float(t[a]), float(t[b])) for a, b in zip(starts, ends, strict=True)]
 
 
-def FirstStop(r):
-    """(reason label, time s) of the first protective stop in ``r["safety"]``, or (None, None)."""
-    from rehab_drake.systems.safety_supervisor import StopReason
-
-    if "safety" not in r or not r["safety"].size:
-        return None, None
-    stopped = np.flatnonzero(r["safety"][:, 0] == 1.0)
-    if not stopped.size:
-        return None, None
-    k = stopped[0]
-    return StopReason(int(r["safety"][k, 1])).label, float(r["time"][k])
-
-
 def MeasureHmanFaultTrial(r) -> dict:
     """The fault matrix's measures of a ``RunHmanFaultTrial`` results object (see
     ``FaultHooks.measure``): ``unsafe_commands`` the samples in which what was sent on was
@@ -193,27 +181,19 @@ def MeasureHmanFaultTrial(r) -> dict:
     lower, upper = r["command_lower"], r["command_upper"]
     ok = np.all(np.isfinite(reference), axis=1) & np.all(X >= lower, axis=1) & np.all(X <= upper, axis=1)
     ok &= np.all(np.isfinite(r["u"]), axis=1)
-    force = np.linalg.norm(np.asarray(r["f_h"], float), axis=1)
-    limit = float(r.meta["force_limit_N"])
-    stop, stop_time = FirstStop(r)
-    finite = force[np.isfinite(force)]
-    episodes = EffortClampEpisodes(r)
-    return dict(
-        unsafe_commands=int(np.sum(~ok)),
-        force_breaches=int(np.sum(~(force <= limit))),
-        max_force_N=float(finite.max()) if finite.size else float("nan"),
-        limit_N=limit,
-        protective_stop=stop,
-        stop_time_s=stop_time,
-        reversals=len(episodes),
-        reversal_times_s=[a for a, _ in episodes],
-        samples=int(len(r["time"])),
+    return MeasuredTrial(
+        ok,
+        np.linalg.norm(np.asarray(r["f_h"], float), axis=1),
+        float(r.meta["force_limit_N"]),
+        FirstProtectiveStop(r),
+        [a for a, _ in EffortClampEpisodes(r)],
+        len(r["time"]),
     )
 
 
 def FormatHmanStops(r) -> str:
     """The run's protective stop as text: "none", or its reason and time."""
-    reason, t = FirstStop(r)
+    reason, t = FirstProtectiveStop(r)
     if reason is None:
         return "none"
     return f"{reason} at {t:.2f} s, the reference brought to rest and held"

@@ -24,7 +24,11 @@ from rehab_drake.models.lower_limb_pr4.exercises import KneeExtensionPath
 from rehab_drake.systems import GmrZScoreGate, RepresentativeForce, ReversibleDmp
 from rehab_drake.systems.fault_injection import AddSensorFaults
 from rehab_drake.systems.joint_control import AddJointPid
-from rehab_drake.systems.safety_supervisor import AddSafetyButtons, SafetyStatusDisplay, SafetySupervisor
+from rehab_drake.systems.safety_supervisor import (
+    AddSafetyButtons,
+    AddSafetyStatusDisplay,
+    SafetySupervisor,
+)
 
 
 @dc.dataclass
@@ -144,17 +148,14 @@ def MakeKneeSelfPacedDiagram(
         ApplyVisualization(b, meshcat, scenario.visualization, plant, station.scene_graph, station.drawings)
         AddSensorForceArrow(b, meshcat, station, scenario.visualization.publish_period)
         if supervisor is not None:
-            display = b.AddNamedSystem(
-                "safety_display",
-                SafetyStatusDisplay(
-                    meshcat,
-                    supervisor.status_size,
-                    _LightPosition(station),
-                    scenario.visualization.publish_period,
-                    radius=0.025,
-                ),
+            AddSafetyStatusDisplay(
+                b,
+                meshcat,
+                supervisor,
+                _LightPosition(station),
+                scenario.visualization.publish_period,
+                radius=0.025,
             )
-            b.Connect(supervisor.GetOutputPort("status"), display.get_input_port())
         station.FrameCamera(meshcat)
     return KneeSelfPacedDiagram(b.Build(), station, dmp, gate, loggers, supervisor)
 

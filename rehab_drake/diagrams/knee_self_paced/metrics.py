@@ -19,6 +19,8 @@ import dataclasses as dc
 
 import numpy as np
 
+from rehab_drake.diagrams.faults import FirstProtectiveStop, MeasuredTrial
+
 
 def CountReversals(nu) -> int:
     """Forward-to-backward changes of direction: nu crossing zero downwards."""
@@ -319,28 +321,17 @@ def MeasureKneeFaultTrial(r) -> dict:
     or the RDMP's command without it) that are non-finite or outside the command limits;
     samples of the true force (the sensor's reading before the injected fault) over the
     region's limit; the first protective stop."""
-    from rehab_drake.systems.safety_supervisor import StopReason
 
     sent = r.safe_command[:, :4] if "safe_command" in r else r.q_ref
     lower, upper = r.command_lower, r.command_upper
     ok = np.all(np.isfinite(sent), axis=1) & np.all(sent >= lower, axis=1) & np.all(sent <= upper, axis=1)
     force = KneeForceOnLimb(r.wrench)
-    limit = float(r.meta["force_limit_N"])
-    stop, stop_time = None, None
-    if "safety" in r and r.safety.size:
-        stopped = np.flatnonzero(r.safety[:, 0] == 1.0)
-        if stopped.size:
-            stop = StopReason(int(r.safety[stopped[0], 1])).label
-            stop_time = float(r.time[stopped[0]])
-    finite = force[np.isfinite(force)]
-    return dict(
-        unsafe_commands=int(np.sum(~ok)),
-        force_breaches=int(np.sum(~(force <= limit))),
-        max_force_N=float(finite.max()) if finite.size else float("nan"),
-        limit_N=limit,
-        protective_stop=stop,
-        stop_time_s=stop_time,
+    return MeasuredTrial(
+        ok,
+        force,
+        float(r.meta["force_limit_N"]),
+        FirstProtectiveStop(r),
+        ReversalTimes(r.time, r.nu) if "nu" in r else [],
+        len(r.time),
         reversals=CountReversals(r.nu) if "nu" in r else None,
-        reversal_times_s=ReversalTimes(r.time, r.nu) if "nu" in r else [],
-        samples=int(len(r.time)),
     )
