@@ -171,6 +171,26 @@ def test_suspended_while_the_exercise_is_held_and_clipped_to_its_bound():
     assert np.abs(correction).max() <= 1e-4 * (1 + 1e-9) and np.abs(correction).max() > 0.9e-4
 
 
+def test_correction_is_clipped_to_both_bounds_with_their_signs():
+    """Eq. 14's correction phi + K e_q is clipped to [-max_correction, +max_correction]: a force
+    error pulling down past the bound commands q_DMP - max_correction (not + max_correction),
+    one pushing up q_DMP + max_correction, one inside the bounds passes unchanged; the two
+    clipped cases are counted."""
+    params = IlcOffsetParams(gain=(1e-2,), threshold=(13.0,), max_correction=(0.05,))
+    ilc = IlcOffsetMemory(params)
+    sim = Simulator(ilc)
+    context = sim.get_mutable_context()
+    ilc.GetInputPort("phase").FixValue(context, [0.9])
+    ilc.GetInputPort("reference_position").FixValue(context, [0.02])
+    commands = []
+    for k, e_q in enumerate((-10.0, 10.0, -3.0)):  # K e_q = -0.1, +0.1, -0.03 (under 13 N)
+        ilc.GetInputPort("force_error").FixValue(context, [e_q])
+        sim.AdvanceTo((k + 1) * TS - TS / 2)  # one update, at t = k TS
+        commands.append(ilc.GetOutputPort("commanded_position").Eval(context)[0])
+    np.testing.assert_allclose(commands, [0.02 - 0.05, 0.02 + 0.05, 0.02 - 0.03], rtol=0, atol=1e-15)
+    assert ilc.GetClipCount(context) == 2 and ilc.GetFaultCount(context) == 0
+
+
 @pytest.mark.parametrize(
     "kwargs, match",
     [

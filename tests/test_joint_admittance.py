@@ -228,6 +228,38 @@ def test_nan_force_holds_the_command_and_wrong_size_is_refused():
         JointAdmittance(arm)  # the paper's 7 gains on a 3-joint arm
 
 
+@pytest.mark.parametrize("mode", ["assistive", "active"])
+def test_anti_windup_rebases_the_deflection_on_the_accepted_command(mode):
+    """Anti-windup at a virtual wall: while ``command_refused`` > 0.5, Dq is re-based to
+    q_accepted - base before eq. 26's step (base = q_d assistive, q active, eq. 27), so
+    Dq_{k+1} = a (q_accepted - base) + (1 - a) tau / K and q_a = base + Dq_{k+1} starts from
+    the accepted command; with the walls accepting, Dq goes on from its own value."""
+    arm = PlanarArm()
+    params = dataclass_replace(PARAMS3, mode=mode)
+    adm = JointAdmittance(arm, params, wrench_size=3)
+    q, q_d = Q0 + np.array([0.05, -0.04, 0.03]), Q0
+    F = np.array([2.0, -1.0, 0.0])
+    sim, ctx = _fixed(adm, q, np.zeros(3), q_d, np.zeros(3), F)
+    accepted = Q0 + np.array([-0.1, 0.2, 0.15])
+    adm.GetInputPort("accepted_desired_state").FixValue(ctx, np.concatenate([accepted, np.zeros(3)]))
+    adm.GetInputPort("command_refused").FixValue(ctx, [1.0])
+    base = q if mode == "active" else q_d
+    K, C = np.array(PARAMS3.stiffness), np.array(PARAMS3.damping)
+    a = np.exp(-H * K / C)
+    tau = arm.jacobian(q, "position").T @ F
+    dq = _steps(sim, adm, ctx, 1)[-1]
+    expected = a * (accepted - base) + (1 - a) * tau / K
+    np.testing.assert_allclose(dq, expected, rtol=0, atol=1e-14)
+    x = adm.GetOutputPort("desired_state").Eval(ctx)
+    np.testing.assert_allclose(x[:3], base + expected, rtol=0, atol=1e-14)
+    # from the accepted command, one step on: the leak h K / C and the push h tau / C
+    assert np.all(np.abs(x[:3] - accepted) <= H * (K * np.abs(accepted - base) + np.abs(tau)) / C)
+    # the walls accept again: no re-base, the admittance integrates from its own Dq
+    adm.GetInputPort("command_refused").FixValue(ctx, [0.0])
+    dq2 = _steps(sim, adm, ctx, 2)[-1]
+    np.testing.assert_allclose(dq2, a * expected + (1 - a) * tau / K, rtol=0, atol=1e-14)
+
+
 def _active_at(arm, q, F, params):
     """(simulator, context) of an active-mode admittance with the robot held at ``q``."""
     adm = JointAdmittance(arm, params, wrench_size=3)

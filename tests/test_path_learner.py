@@ -278,6 +278,34 @@ def test_divergence_is_detected_stopped_and_the_least_error_memory_restored(para
     assert learner.IsLearning(context) and learner.GetStopMessage(context) == ""
 
 
+def test_the_memory_restored_is_the_least_error_one_even_when_it_came_later(caplog):
+    """On divergence, "restore" returns to the memory that gave the least RMS error so far,
+    recorded cycle by cycle (not the first cycle's): an open-loop tangential force of RMS 1.0,
+    0.6, 1.0, 2.0 N in cycles 1-4 (eq. 24, wrap_fade = 0, learning each sample by
+    phi (f_ht - f_hdt)) has its least error in cycle 2, then grows by more than 1.2 twice:
+    the learning stops at the end of cycle 4, and the memory restored and kept is cycle 2's,
+    the one cycle 1 left (phi 1.0 N everywhere), not the first cycle's (zeros) or the last's."""
+    levels = (1.0, 0.6, 1.0, 2.0, 5.0)  # N, cycles 1-5 (and 5.0 N after)
+
+    def force(t):
+        return levels[min(int(round(t / H)) // N, len(levels) - 1)]
+
+    b = DiagramBuilder()
+    learner = b.AddSystem(PathTrajectoryLearner(PathLearnerParams(wrap_fade=0.0)))
+    source = b.AddSystem(TimedForce(force))
+    b.Connect(source.get_output_port(), learner.GetInputPort("tangential_force"))
+    logs = {}
+    _log(b, learner.GetOutputPort("learning"), "learning", logs)
+    with caplog.at_level("WARNING"):
+        out, learner, context, _ = _finish(b, logs, learner, 5)
+    assert not learner.IsLearning(context) and learner.GetStopCount(context) == 1
+    message = learner.GetStopMessage(context)
+    assert "learning stopped at the end of cycle 4" in message
+    assert "memory of least error (RMS 0.6 N)" in message and message in caplog.text
+    assert not learner.IsRestoring(context)  # the restoring cycle (cycle 5) is over
+    np.testing.assert_allclose(learner.GetMemory(context), np.full(N, 0.004 * 1.0), rtol=1e-12)
+
+
 def test_resume_waits_for_the_restoring_cycle():
     out, learner, context, sim = _quasi_static(PathLearnerParams(sign_as_printed=True), 3)
     assert learner.IsRestoring(context) and not learner.IsLearning(context)

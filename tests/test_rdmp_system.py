@@ -216,6 +216,47 @@ def test_off_path_start_converges_with_K_and_D(knee):
     assert np.all(np.abs(errors[-1]) < 1e-5)
 
 
+def test_off_path_acceleration_is_eq_1_with_its_stiffness_term(knee):
+    """Eq. 1, y'' = y_x'' - D (y' - y_x') - K (y - y_x), on the acceleration output after an
+    off-path start (K = 4, D = 3, so neither term is small): the -K e term is there, checked
+    against the position and velocity outputs' own errors at every step."""
+    model = knee[2]
+    dmp = ReversibleDmp(model)
+    ctx = _context(dmp)
+    K, D = 4.0, 3.0
+    dmp.SetGains(ctx, K=K, D=D)
+    x0 = 0.7
+    start = model.position(x0) + np.array([0.02, -0.01, 0.015, 0.005])
+    dmp.SetState(ctx, x0, position=start)
+    k = 2.0 / model.duration
+    stiffness_share = []
+    for _ in range(60):
+        _step(dmp, ctx, 1.0)
+        x = _phase(dmp, ctx)
+        xdot = -k * x  # eq. 9 with nu = 1 held: x'' = -k x' (eq. 10, nu' = 0)
+        f, f1, f2 = model.evaluate(x)
+        path_v = model.k_s * f1 * xdot
+        path_a = model.k_s * (f2 * xdot**2 + f1 * (-k * xdot))
+        e = _position(dmp, ctx) - model.position(x)
+        edot = dmp.GetOutputPort("velocity").Eval(ctx) - path_v
+        a = dmp.GetOutputPort("acceleration").Eval(ctx)
+        np.testing.assert_allclose(a, path_a - D * edot - K * e, rtol=0, atol=1e-9)
+        stiffness_share.append(np.abs(K * e).max())
+    assert min(stiffness_share) > 1e-3  # the -K e term is large against the tolerance
+
+
+def test_nu_beyond_its_negative_limit_is_saturated_backward_and_counted(knee):
+    """Run-time saturation of nu at -nu_max (eq. 9 with nu = -1): a fast backward nu = -3 moves
+    the phase back by exactly one nominal step, not forward and not three steps."""
+    dmp = ReversibleDmp(knee[2])
+    ctx = _context(dmp)
+    dmp.SetState(ctx, 0.5)
+    _step(dmp, ctx, -3.0)
+    assert _phase(dmp, ctx) == pytest.approx(0.5 * np.exp(2.0 * TS / knee[2].duration), rel=1e-12)
+    assert _phase(dmp, ctx) > 0.5  # backward: the phase climbs toward x_0
+    assert dmp.GetSaturationCount(ctx) == 1
+
+
 def test_gains_are_numeric_parameters(knee):
     model = knee[2]
     dmp = ReversibleDmp(model)

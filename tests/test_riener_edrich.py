@@ -76,8 +76,8 @@ def test_bi_articular_coupling_has_the_physiological_direction():
 
 
 def test_the_hyperextension_term_has_the_digits_0150():
-    """exp(2.220 - 0.150 phi_K): tens of N m at 10 deg of hyper-extension, not the 3e6 N m
-    a copy with 1.50 gives."""
+    """exp(2.220 - 0.150 phi_K): tens of N m at 10 deg of hyper-extension (45.0 N m), not the
+    3.0e7 N m (exp(2.220 + 15.0)) a copy with 1.50 gives."""
     m = RienerEdrichMoments(0, -10, 0)[1]
     assert 40 < m < 60
     assert RienerEdrichMoments(0, 60, 0)[1] < 0  # flexed knee: an extending moment

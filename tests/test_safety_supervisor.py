@@ -135,6 +135,23 @@ def test_each_reason_latches_a_hold_without_a_step(reason, change):
         assert 0.1 < b.sup.GetStopTime(b.ctx) - 0.03 <= 0.1 + 1.5 * H
 
 
+@pytest.mark.parametrize("entry", [500.0, -500.0])
+def test_a_sample_exactly_at_the_sensor_range_is_saturated(entry):
+    """SENSOR_SATURATED is "at or beyond sensor_range" (|entry| >= range): a saturated sensor
+    reads exactly its range (500 here), of either sign, and latches the stop at the first
+    update; a reading just inside it does not."""
+    b = Bench()
+    b.step(3)
+    b.sample = [entry, 0.0, 1.0]
+    b.step(1)
+    assert b.reason == StopReason.SENSOR_SATURATED and b.sup.IsStopped(b.ctx)
+    inside = Bench()
+    inside.step(3)
+    inside.sample = [np.nextafter(entry, 0.0), 0.0, 1.0]
+    inside.step(1)
+    assert inside.reason == StopReason.NONE and not inside.sup.IsStopped(inside.ctx)
+
+
 def test_the_unsafe_command_is_held_at_once_and_latched_at_the_next_step():
     b = Bench()
     b.step(2)

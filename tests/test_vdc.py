@@ -122,6 +122,37 @@ def test_adaptation_signal_is_the_regressor_transpose(model):
         assert np.sum(s * d) + np.sum(s_a * d_a) == pytest.approx(power, rel=1e-9, abs=1e-12)
 
 
+def test_joint_regressor_is_taken_at_the_required_velocity(model):
+    """Eqs. 14-15 and 17: Y_ai = [qddot_ir, tanh(qdot_ir / eps), qdot_ir, 1] at the required
+    velocity qdot_r = qdot_d + lambda (q_d - q) (eq. 7) and acceleration qddot_r = qddot_d +
+    lambda (qdot_d - qdot), not at the measured qdot: the torque's change per unit k_c, k_v
+    (and J_m, c) of each joint is that entry of Y_ai, and s_a = Y_ai (qdot_r - qdot). The
+    velocities are within a few eps of 0 and qdot_r differs from qdot, so the smooth sign and
+    the viscous term differ between the two."""
+    plant, robot, vdc = model
+    theta, theta_a = vdc.NominalParameters()
+    lam, eps = vdc.params.lambda_gain, vdc.params.coulomb_velocity
+    rng = np.random.default_rng(11)
+    q = Q0 + rng.uniform(-0.1, 0.1, N)
+    v = np.where(np.arange(N) % 2 == 0, 0.012, -0.015) + rng.uniform(-0.002, 0.002, N)
+    q_d = q + rng.uniform(-0.001, 0.001, N)
+    v_d = -v + rng.uniform(-0.003, 0.003, N)  # qdot_r of the other sign than qdot
+    qdd_d = rng.uniform(-1.0, 1.0, N)
+    x, x_d = np.r_[q, v], np.r_[q_d, v_d]
+    vr = v_d + lam * (q_d - q)  # eq. 7
+    ar = qdd_d + lam * (v_d - v)
+    expected = np.column_stack([ar, np.tanh(vr / eps), vr, np.ones(N)])
+    assert np.abs(np.tanh(vr / eps) - np.tanh(v / eps)).min() > 0.5  # qdot would differ
+    assert np.abs(vr - v).min() > 0.01
+    tau0, _, s_a = vdc.ComputeTorque(x, x_d, qdd_d, theta, theta_a)
+    np.testing.assert_allclose(s_a, expected * (vr - v)[:, None], rtol=1e-12, atol=1e-15)  # eq. 17
+    for k in range(4):  # [J_m, k_c, k_v, c]: tau is affine in theta_a, joint by joint
+        d_a = np.zeros_like(theta_a)
+        d_a[:, k] = 1.0
+        tau1, _, _ = vdc.ComputeTorque(x, x_d, qdd_d, theta, theta_a + d_a)
+        np.testing.assert_allclose(tau1 - tau0, expected[:, k], rtol=0, atol=1e-9, err_msg=str(k))
+
+
 class _Sinusoids(LeafSystem):
     """q_d, qdot_d (desired_state) and qddot_d (desired_acceleration) of Q0 + AMP sin(w t + phi)."""
 
