@@ -5,7 +5,11 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.rehab_drake_installed
 OUT ?= out
 
-.PHONY: demo test lint bench clean
+# The suite on two workers (pytest-xdist), each test file on one worker so a module's shared
+# fixtures (a fault matrix, a whole run) are computed once.
+PYTEST_WORKERS ?= 2
+
+.PHONY: demo test test-fast lint bench clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -17,7 +21,11 @@ demo: $(STAMP)
 	MPLBACKEND=Agg $(VENV)/bin/rehab-drake demo --out $(OUT)
 
 test: $(STAMP)
-	MPLBACKEND=Agg $(PY) -m pytest -q
+	MPLBACKEND=Agg $(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadfile
+
+# the edit-test loop: everything but the end-to-end runs (tests marked slow)
+test-fast: $(STAMP)
+	MPLBACKEND=Agg $(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadfile -m "not slow"
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check rehab_drake tests benchmarks

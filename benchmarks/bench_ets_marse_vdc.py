@@ -19,7 +19,7 @@ measured in one run against the bare plant.
     the experiment itself (``RunEtsMarseVdcOnce``, the default scenario: the passive square,
     10.5 s, with its loggers). Target: the VDC loop at least 5x real time.
 (c) The share of the VDC loop's wall time in Python systems (the VDC is the only one): its
-    updates timed by ``time.perf_counter`` around each call (a subclass's ``_Update``), in
+    updates timed by ``time.perf_counter`` around each call (a subclass's ``_update``), in
     a separate instrumented run.
 """
 
@@ -47,9 +47,9 @@ class _TimedVdc(VirtualDecompositionController):
     seconds = 0.0
     calls = 0
 
-    def _Update(self, context, discrete_state):
+    def _update(self, context, discrete_state):
         start = time.perf_counter()
-        super()._Update(context, discrete_state)
+        super()._update(context, discrete_state)
         self.seconds += time.perf_counter() - start
         self.calls += 1
 

@@ -40,7 +40,7 @@ from rehab_drake.systems import AdaptiveImpedanceController, PathFrame, PathTraj
 
 #: The Python systems' callbacks the breakdown times (class, method names).
 CALLBACKS = (
-    (PathFrame, ("_CalcCache", "_Error", "_ErrorRate", "_RotationAndErrors")),
+    (PathFrame, ("_calc_cache", "_error", "_error_rate", "_rotation_and_errors")),
     (AdaptiveImpedanceController, ("_update",)),
     (PathTrajectoryLearner, ("_update", "_initialize")),
 )

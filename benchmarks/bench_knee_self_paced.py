@@ -21,6 +21,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
 
 from rehab_drake.diagrams.knee_self_paced import (
+    FitKneeRdmp,
     LoadKneeSelfPacedScenario,
     MakeKneeSelfPacedDiagram,
     MeasureKneeSelfPaced,
@@ -28,6 +29,7 @@ from rehab_drake.diagrams.knee_self_paced import (
 )
 from rehab_drake.diagrams.stations import AddLowerLimbPr4Station
 from rehab_drake.models.lower_limb_pr4.exercises import KneePathJointTrajectory
+from rehab_drake.models.lower_limb_pr4.kinematics import LowerLimbPr4Kinematics
 
 #: Simulations (stages 1 and 3 and the healthy check) per wall second, at least.
 TARGET_RTF = 45.0
@@ -70,7 +72,7 @@ def _PlantShare(scenario, rdmp_model, rounds=3):
 
 def _report(label, scenario):
     start = time.perf_counter()
-    r, _, rdmp_model = RunKneeSelfPaced(scenario)
+    r = RunKneeSelfPaced(scenario)
     total = time.perf_counter() - start
     m = MeasureKneeSelfPaced(r)
     meta = r.meta
@@ -83,7 +85,7 @@ def _report(label, scenario):
     }
     simulated = sum(s for s, _ in sims.values())
     sim_wall = sum(w for _, w in sims.values())
-    plant, demo_wall = _PlantShare(scenario, rdmp_model)
+    plant, demo_wall = _PlantShare(scenario, FitKneeRdmp(scenario, LowerLimbPr4Kinematics())[3])
     config = scenario.plant_config
     print(f"{label}: plant step {1e3 * config.time_step:g} ms ({config.discrete_contact_approximation})")
     for name, (sim, wall) in sims.items():

@@ -44,7 +44,7 @@ TARGET_OVERHEAD = 0.05
 def _Experiment(scenario):
     """Wall times of one whole run (``RunKneeSelfPaced``): total, and its simulations."""
     start = time.process_time()
-    r, _, _ = RunKneeSelfPaced(scenario)
+    r = RunKneeSelfPaced(scenario)
     total = time.process_time() - start
     sims = r.meta["wall_stage1"] + r.meta.get("wall_check", 0.0) + r.meta["wall_stage3"]
     return total, sims

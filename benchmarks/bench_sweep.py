@@ -31,7 +31,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from rehab_drake.diagrams.registry import GetExperiment
+from rehab_drake.diagrams.registry import GetExperiment, RunMetrics
 from rehab_drake.population import BuildTasks, RunSweep, TaskScenario
 
 EXPERIMENT = "knee-self-paced"
@@ -72,7 +72,7 @@ def main(argv=None):
 
     start = time.perf_counter()
     for task in tasks:
-        experiment.metrics(TaskScenario(task, experiment))
+        RunMetrics(experiment, TaskScenario(task, experiment))
     bare = time.perf_counter() - start
 
     walls, inside, failed = {}, {}, 0

@@ -13,6 +13,7 @@ import argparse
 import math
 import os
 import sys
+import typing
 from pathlib import Path
 
 PROG = "rehab-drake"
@@ -40,7 +41,8 @@ def _positive_seconds(text: str) -> float:
 
 
 def _simulate(args) -> int:
-    from rehab_drake.diagrams.registry import DEFAULT_EXPERIMENT, GetExperiment
+    from rehab_drake.common.interrupt import CheckOutputFolder
+    from rehab_drake.diagrams.registry import DEFAULT_EXPERIMENT, GetExperiment, RunToFiles
 
     experiment = GetExperiment(getattr(args, "experiment", None) or DEFAULT_EXPERIMENT)
     scenario = experiment.load_scenario(filename=args.scenario, data=args.scenario_text)
@@ -49,7 +51,8 @@ def _simulate(args) -> int:
 
         print(ConfigToYaml(scenario), end="")
         return 0
-    print(experiment.main(scenario, Path(args.out), record=not args.no_record, progress=not args.quiet))
+    out = CheckOutputFolder(args.out)
+    print(RunToFiles(experiment, scenario, out, record=not args.no_record, progress=not args.quiet))
     return 0
 
 
@@ -67,8 +70,10 @@ def _sweep(args) -> int:
                 f"--tone-model sets the leg patients' tone (knee-self-paced); {args.experiment}'s "
                 f"sweep draws {kind + ' patients' if kind else 'seeds of one scenario'}"
             )
+    from rehab_drake.common.interrupt import CheckOutputFolder
+
     population = Population(seed=args.seed, tone_model=args.tone_model or "linear")
-    out = Path(args.out) if args.out else Path("out") / "sweep" / args.experiment
+    out = CheckOutputFolder(Path(args.out) if args.out else Path("out") / "sweep" / args.experiment)
     result = RunSweep(
         args.experiment,
         patients=args.patients,
@@ -95,6 +100,9 @@ def _faults(args) -> int:
     if experiment.faults is None:
         raise ValueError(f"experiment {args.experiment!r} has not joined the fault matrix (no FaultHooks)")
     scenario = experiment.load_scenario(filename=args.scenario, data=args.scenario_text)
+    from rehab_drake.common.interrupt import CheckOutputFolder
+
+    folder = CheckOutputFolder(Path(args.out) / "faults")
     echo = None
     if not args.quiet:
 
@@ -102,7 +110,7 @@ def _faults(args) -> int:
             print(f"  done: {record['fault']} at {record['onset_s']} s", file=sys.stderr, flush=True)
 
     records = RunFaultMatrix(experiment, scenario=scenario, seed=args.seed, echo=echo)
-    path = WriteFaultMatrix(records, Path(args.out) / "faults" / f"{experiment.name}.json")
+    path = WriteFaultMatrix(records, folder / f"{experiment.name}.json")
     print(FormatFaultMatrix(records, f"fault matrix of {experiment.name}"))
     print(f"wrote {path}")
     return 0
@@ -158,10 +166,10 @@ def MakeParser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     demo = sub.add_parser(
         "demo",
-        help=f"the default job: {DEFAULT_EXPERIMENT} ({experiments[DEFAULT_EXPERIMENT].summary})",
+        help=f"the default job: {DEFAULT_EXPERIMENT} ({experiments[DEFAULT_EXPERIMENT].title})",
     )
     simulate = sub.add_parser("simulate", help="run one experiment")
-    listing = "\n".join(f"  {name}: {e.summary}" for name, e in experiments.items())
+    listing = "\n".join(f"  {name}: {e.title}" for name, e in experiments.items())
     simulate.add_argument(
         "experiment",
         choices=list(experiments),
@@ -260,13 +268,31 @@ def MakeParser() -> argparse.ArgumentParser:
     return parser
 
 
+def _OutOption(argv) -> typing.Optional[str]:
+    """The value of ``--out`` in ``argv`` (``--out X`` or ``--out=X``), or None."""
+    for i, arg in enumerate(argv):
+        if arg == "--out" and i + 1 < len(argv):
+            return argv[i + 1]
+        if arg.startswith("--out="):
+            return arg[len("--out=") :]
+    return None
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv
     try:
         os.environ.setdefault("MPLBACKEND", "Agg")  # files only; a user's MPLBACKEND wins
+        out = _OutOption(argv)
+        if out is not None:  # a bad folder fails here, in milliseconds, before the imports
+            from rehab_drake.common.interrupt import CheckOutputFolder
+
+            CheckOutputFolder(out, create=False)
         args = MakeParser().parse_args(argv)
-        return args.func(args)
+        from rehab_drake.common.interrupt import SaveOnInterrupt
+
+        with SaveOnInterrupt():  # SIGTERM as Ctrl-C: every command saves what it has
+            return args.func(args)
     except _UsageError as e:
         print(f"{PROG}: error: {e}", file=sys.stderr)
         return 2
@@ -276,12 +302,14 @@ def main(argv=None) -> int:
         print(f"{PROG}: error: {e}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as e:
-        # a run stopped by Ctrl-C has saved what it logged (marked incomplete) first
+        # a run stopped by Ctrl-C or SIGTERM has saved what it logged (marked incomplete)
+        from rehab_drake.common.interrupt import ExitStatus
+
         written = ", ".join(str(p) for p in getattr(e, "written", ()))
         print(
             f"{PROG}: interrupted" + (f"; partial results in {written}" if written else ""), file=sys.stderr
         )
-        return 130
+        return ExitStatus(e)
 
 
 if __name__ == "__main__":

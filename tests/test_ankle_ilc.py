@@ -58,7 +58,7 @@ def test_fig9_first_repetitions_pass_the_threshold_then_a_whole_one_stays_under(
     ):
         assert r.meta[name] == 0, name
     assert not r.has_nan()
-    files = WriteAnkleIlcFigures(r, scenario, m, tmp_path)
+    files = WriteAnkleIlcFigures(r, m, tmp_path)
     assert {f.name for f in files} == {"ankle_ilc_adaptation.png", "ankle_ilc_tracking.png"}
     assert all(f.stat().st_size > 20_000 for f in files)
 
@@ -99,7 +99,7 @@ def test_emergency_stop_goes_softly_to_rest_and_back_and_the_exercise_resumes(es
     modes = set(np.unique(r["estop_mode"]))
     assert {0, 1, 2, 3} <= modes and 4 not in modes
     assert r["estop_mode"][-1] == 0
-    files = WriteAnkleIlcFigures(r, scenario, MeasureAnkleIlc(r, scenario), tmp_path)
+    files = WriteAnkleIlcFigures(r, MeasureAnkleIlc(r, scenario), tmp_path)
     assert "ankle_ilc_estop.png" in {f.name for f in files}
 
 

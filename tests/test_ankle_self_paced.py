@@ -6,6 +6,7 @@ import pytest
 
 from rehab_drake.common.config import ConfigError
 from rehab_drake.diagrams.ankle_self_paced import (
+    AnkleGmr,
     LoadAnkleSelfPacedScenario,
     MeasureAnkleSelfPaced,
     RunAnkleSelfPaced,
@@ -16,8 +17,8 @@ from rehab_drake.diagrams.ankle_self_paced import (
 @pytest.fixture(scope="module")
 def run():
     scenario = LoadAnkleSelfPacedScenario(data="n_demonstrations: 3\nstage3_duration: 12.0")
-    r, gmr = RunAnkleSelfPaced(scenario)
-    return scenario, r, gmr, MeasureAnkleSelfPaced(r)
+    r = RunAnkleSelfPaced(scenario)
+    return scenario, r, AnkleGmr(r), MeasureAnkleSelfPaced(r, scenario)
 
 
 def test_healthy_never_reverses_and_the_injured_ankle_turns_the_exercise_back(run, tmp_path):
@@ -26,14 +27,14 @@ def test_healthy_never_reverses_and_the_injured_ankle_turns_the_exercise_back(ru
     # the GMR follows the healthy demonstrations (its mean within 0.5 N m of theirs)
     mu, _ = gmr.predict(r["demo_phase"][0])
     assert np.abs(mu - r["demo_force"].mean(axis=0)).max() < 0.5
-    assert 15.0 < m["healthy_peak_moment"] < 20.0  # dorsiflexion to 0.3 rad, measured 17.3
+    assert 15.0 < m.healthy_peak_moment < 20.0  # dorsiflexion to 0.3 rad, measured 17.3
     # a healthy foot through the gate: never slowed, never reversed, reaches the end
-    assert m["healthy_min_nu"] == pytest.approx(1.0) and m["healthy_peak_z"] < z_lim
-    assert m["healthy_finished"]
+    assert m.healthy_min_nu == pytest.approx(1.0) and m.healthy_peak_z < z_lim
+    assert m.healthy_finished
     # the injured ankle (Table 1's reduced ranges) pushes the force out of the band: the gate
     # reverses the exercise, which never gets far into the range
-    assert m["reversals"] >= 1 and m["peak_z"] > z_lim
-    assert m["furthest_phase"] > 0.6  # the healthy peak sits at phase 0.37
+    assert m.reversals >= 1 and m.peak_z > z_lim
+    assert m.furthest_phase > 0.6  # the healthy peak sits at phase 0.37
     first = int(np.flatnonzero(r["nu"] < 0)[0])
     assert np.max(r["z"][: first + 1]) > z_lim  # the reversal follows a z-score over z_lim
     assert not r.has_nan()

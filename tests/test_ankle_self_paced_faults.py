@@ -1,6 +1,6 @@
-"""The safety layer of paper 000's gate on the 3-PRS: the fault matrix on a short run (each
-fault type's outcome), the soft stop to the rest pose, the default run unchanged by the
-(idle) supervisor, the injector absent without faults, the recording's light and the
+"""The safety layer of paper 000's gate on the 3-PRS (the fault matrix's rows are
+``test_fault_matrices``'): the matrix's onsets, the soft stop to the rest pose, the default
+run unchanged by the (idle) supervisor, the injector absent without faults and the
 scenario's checks."""
 
 import dataclasses as dc
@@ -21,30 +21,11 @@ from rehab_drake.diagrams.ankle_self_paced import (
     RunAnkleFaultTrial,
     RunAnkleSelfPaced,
 )
-from rehab_drake.diagrams.faults import FAULT_RECORD_FIELDS, FormatFaultMatrix, RunFaultMatrix
-from rehab_drake.diagrams.registry import GetExperiment
 from rehab_drake.models.ankle_3prs.kinematics import Ankle3PrsKinematics
-from rehab_drake.systems.fault_injection import FAULT_TYPES
 
 #: A short run: three demonstrations, stage 3 of 5 s (the first reversal near 1 s).
 SHORT = "n_demonstrations: 3\nstage3_duration: 5.0\n"
 ONSET = 0.5  # s: the dorsiflexion, before the injured ankle's moment leaves the band
-
-#: The supervisor's stop each fault must cause, and within how long of its onset (s): a
-#: sample is checked at the next control step (10 ms) and the stop latches one step later;
-#: a frozen sample is stale after stale_time (0.1 s); a 100 N/s drift reaches the 104 N
-#: stop force within 2 s; moments clipped at 0.3 N m blind the gate, and the robot
-#: dorsiflexes the injured ankle until the force part reaches the stop (about 2.4 s). A
-#: noise burst leaves the sensor live: the gate reacts to it (a reversal), no stop.
-EXPECTED_STOP = {
-    "nan": ("sensor_non_finite", 0.05),
-    "dropout": ("sensor_stale", 0.15),
-    "stuck": ("sensor_stale", 0.15),
-    "spike": ("force_limit", 0.05),
-    "bias_drift": ("force_limit", 2.0),
-    "saturation": ("force_limit", 3.0),
-    "noise_burst": (None, None),
-}
 
 
 @pytest.fixture(scope="module")
@@ -57,53 +38,11 @@ def prepared(short):
     return PrepareAnkleFaultTrials(short)
 
 
-@pytest.fixture(scope="module")
-def matrix(short, prepared):
-    experiment = GetExperiment("ankle-self-paced")
-    # the matrix as the command line runs it, its shared stage 1 done once for the module
-    cached = dc.replace(experiment, faults=dc.replace(experiment.faults, prepare=lambda s: prepared))
-    return RunFaultMatrix(cached, scenario=short, onsets=[ONSET], seed=4)
-
-
-def test_every_row_meets_the_targets(matrix):
-    assert [r["fault"] for r in matrix] == ["none", *FAULT_TYPES, "emergency_stop", "parameter_out_of_range"]
-    for r in matrix:
-        assert set(r) == set(FAULT_RECORD_FIELDS)
-        assert r["unsafe_commands"] == 0 and r["force_breaches"] == 0 and r["data_lost"] == 0, r
-        assert not r["incomplete"], r
-        if r["fault"] != "parameter_out_of_range":
-            assert r["limit_N"] == 130.0 and r["max_force_N"] < r["limit_N"]
-    assert "met in every row" in FormatFaultMatrix(matrix)
-
-
-@pytest.mark.parametrize("kind", list(FAULT_TYPES))
-def test_each_fault_type_has_its_outcome(matrix, kind):
-    (r,) = [r for r in matrix if r["fault"] == kind]
-    reason, within = EXPECTED_STOP[kind]
-    assert r["protective_stop"] == reason, r
-    if reason is not None:
-        assert ONSET < r["stop_time_s"] <= ONSET + within, r
-    else:  # the gate turns the exercise back during the burst
-        assert r["reversals"] >= 1 and ONSET < r["first_reversal_s"] <= ONSET + 1.0, r
-    if kind == "saturation":  # the blind gate did not turn back before the stop; the force did rise
-        assert r["first_reversal_s"] is None or r["first_reversal_s"] > r["stop_time_s"], r
-        assert r["max_force_N"] > 0.8 * r["limit_N"], r
-
-
-def test_no_fault_runs_free_and_the_emergency_button_stops(matrix):
-    none, button, bad = matrix[0], matrix[-2], matrix[-1]
-    assert none["protective_stop"] is None and none["reversals"] >= 1
-    assert none["max_force_N"] < 10.0  # the injured ankle turns back early: a few N
-    assert button["protective_stop"] == "emergency_button"
-    assert button["onset_s"] < button["stop_time_s"] <= button["onset_s"] + 0.03
-    assert bad["protective_stop"] == "rejected_at_load" and "stop_fraction" in bad["note"]
-
-
 def test_the_onsets_come_from_the_fault_free_run():
     """Four onsets: the dorsiflexion, the first reversal (the gate's own reaction), moving
     back, and dorsiflexing again; read from nu's zero crossings."""
     from rehab_drake.common.results import Results
-    from rehab_drake.diagrams.ankle_self_paced.run import AnkleFaultOnsets
+    from rehab_drake.diagrams.ankle_self_paced.faults import AnkleFaultOnsets
 
     t = np.round(np.arange(0.0, 12.005, 0.01), 2)
     nu = np.where((t >= 1.05) & (t < 6.62), -1.0, 1.0)
@@ -145,8 +84,8 @@ def test_the_idle_supervisor_changes_nothing_and_faults_off_add_nothing():
     """Safety on (no stop) against off: every result bitwise equal, the sent command the
     RDMP's own. With no faults listed, no injector is in the diagram."""
     text = "n_demonstrations: 2\nduration: 4.0\nstage3_duration: 3.0\n"
-    on, _ = RunAnkleSelfPaced(LoadAnkleSelfPacedScenario(data=text))
-    off, _ = RunAnkleSelfPaced(LoadAnkleSelfPacedScenario(data=text + "safety: {enabled: false}"))
+    on = RunAnkleSelfPaced(LoadAnkleSelfPacedScenario(data=text))
+    off = RunAnkleSelfPaced(LoadAnkleSelfPacedScenario(data=text + "safety: {enabled: false}"))
     assert "safety" in on and "safety" not in off and "safe_command" not in off
     shared = list(off)
     assert {"demo_phase", "demo_force", "check_nu", "phase", "force", "nu", "z", "wrench"} <= set(shared)
@@ -156,34 +95,12 @@ def test_the_idle_supervisor_changes_nothing_and_faults_off_add_nothing():
     assert not np.any(on.safety[:, 0]) and on.meta["safety_stops"] == 0
     scenario = LoadAnkleSelfPacedScenario(data=text)
     _, model = FitAnkleRdmp(scenario)
-    names = lambda built: {s.get_name() for s in built.diagram.GetSystems()}  # noqa: E731
+    names = lambda built: {s.get_name() for s in built.station_diagram.GetSystems()}  # noqa: E731
     assert "sensor_faults" not in names(MakeAnkleSelfPacedDiagram(scenario, model))
     faulty = dc.replace(scenario, faults=AnkleSensorFault("nan", 1.0))
     assert {"sensor_faults", "safety_supervisor"} <= names(MakeAnkleSelfPacedDiagram(faulty, model))
     bare = dc.replace(scenario, safety=dc.replace(scenario.safety, enabled=False))
     assert "safety_supervisor" not in names(MakeAnkleSelfPacedDiagram(bare, model))
-
-
-def test_a_stop_shows_in_the_summary_and_the_recording(tmp_path):
-    """A spike on the sensor 1 s into every stage of a short run: the supervisor stops, the
-    summary names the reason, the recording shows the red light named after it."""
-    from helpers import assert_standalone_recording
-
-    from rehab_drake.common.results import Results
-    from rehab_drake.diagrams.ankle_self_paced import RunAnkleSelfPacedToFiles
-
-    scenario = LoadAnkleSelfPacedScenario(
-        data="n_demonstrations: 2\nduration: 4.0\nstage3_duration: 2.0\n"
-        + "faults: [{type: spike, onset: 1.0, duration: 0.05, magnitude: 300.0, channels: [5]}]\n"
-    )
-    summary = RunAnkleSelfPacedToFiles(scenario, tmp_path, record=True)
-    assert "force_limit at 1.0" in summary and "rest pose" in summary
-    out = tmp_path / "ankle_self_paced"
-    r = Results.load(out / "results.npz")
-    assert r.safety[-1, 0] == 1.0 and r.meta["safety_stops"] == 4  # the fault acts in every stage
-    assert r.sensed_wrench[:, 5].max() > 250.0 > r.wrench[:, 5].max()  # the fault, not the foot
-    html = (out / "stage3_recording.html").read_text(encoding="utf-8")
-    assert_standalone_recording(html, ["/safety/running", "/safety/protective stop: force_limit"])
 
 
 def test_the_packaged_yaml_holds_the_safety_defaults():

@@ -26,7 +26,7 @@ def test_registry_finds_every_experiment_folder():
     ):
         GetExperiment("nope")
     with pytest.raises(ValueError, match="lowercase words"):
-        Experiment("Knee_Self", "", experiments[DEFAULT_EXPERIMENT].scenario_file, None, None)
+        Experiment("Knee_Self", "", experiments[DEFAULT_EXPERIMENT].scenario_file, *[None] * 5, folder="x")
 
 
 def _one_line_error(capsys, argv, *fragments):

@@ -5,19 +5,25 @@ the real builder, shortened where the check allows, and the user's arm mass
 import numpy as np
 import pytest
 from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import DiagramBuilder
 
 from rehab_drake.common.config import ConfigError, ConfigToYaml
 from rehab_drake.diagrams.ets_marse_vdc import (
+    EXPERIMENT,
     SCENARIO_FILE,
     VARIANTS,
+    EtsMarseVdcRuns,
     EtsMarseVdcScenario,
     FormatComparisonTable,
     LoadEtsMarseVdcScenario,
+    MakeEtsMarseVdcController,
+    MakeEtsMarseVdcDiagram,
+    MakeEtsMarseVdcStation,
     MeasureEtsMarseVdc,
     RunEtsMarseVdc,
-    RunEtsMarseVdcToFiles,
 )
-from rehab_drake.diagrams.registry import Experiments
+from rehab_drake.diagrams.registry import Experiments, RunToFiles
+from rehab_drake.diagrams.seam import CheckSeam, ConnectByPortName
 from rehab_drake.limbs.arm_mass import ArmMassParams, ArmSegmentInertias, SampleArmScales, SetArmMass
 from rehab_drake.models import AddRobot
 
@@ -30,8 +36,8 @@ def _load(variant, *lines):
 
 
 def _measure(scenario):
-    runs = RunEtsMarseVdc(scenario)
-    return runs, MeasureEtsMarseVdc(runs, scenario)
+    results = RunEtsMarseVdc(scenario)
+    return EtsMarseVdcRuns(results), MeasureEtsMarseVdc(results, scenario)
 
 
 def test_packaged_yaml_is_the_defaults_variants_load_and_the_experiment_is_registered():
@@ -42,6 +48,62 @@ def test_packaged_yaml_is_the_defaults_variants_load_and_the_experiment_is_regis
     assert kinds["fig11_13"].experiment == "band" and kinds["fig11_13"].arm.body_mass == 0.0
     assert (kinds["fig14"].walls.mode, kinds["fig15"].walls.mode) == (1, 2)
     assert kinds["comparison"].experiment == "comparison"
+
+
+def _join(station_scenario, controller_scenario, controller=None):
+    """The station of ``station_scenario`` and the controller of ``controller_scenario``
+    (inner loop ``controller``), each built alone, added to one builder and joined by port
+    name: (builder, station, controller, the names joined)."""
+    station = MakeEtsMarseVdcStation(station_scenario, controller)
+    control = MakeEtsMarseVdcController(controller_scenario, controller)
+    b = DiagramBuilder()
+    b.AddSystem(station.diagram)
+    b.AddSystem(control.diagram)
+    return b, station, control, ConnectByPortName(b, station.diagram, control.diagram)
+
+
+def test_the_controller_runs_against_its_station_by_port_name_alone():
+    """Paper 002's controller, built without the station (on its own model of the robot),
+    joins the station by port name alone: the command out and the safe command back across
+    the supervisor, the torque out, the walls' phase to the scripted user; a controller that
+    needs a port the station lacks does not join, and the error names it."""
+    walls = _load("fig14")
+    b, station, control, joined = _join(walls, walls)
+    shared = [
+        "ets_marse.position",
+        "ets_marse.position_commanded",
+        "ets_marse.state_estimated",
+        "ets_marse.torque",
+        "ets_marse.velocity",
+        "ft_sensor.wrench",
+        "walls.phase",
+    ]
+    assert sorted(joined) == shared and CheckSeam(b.Build()) == shared
+    ports = [station.diagram.get_output_port(i) for i in range(station.diagram.num_output_ports())]
+    sizes = {port.get_name(): port.size() for port in ports}
+    assert sizes == {
+        "ets_marse.position_commanded": 14,  # [q; qdot], the supervisor's safe command
+        "ets_marse.state_estimated": 14,
+        "ft_sensor.wrench": 6,  # the user's [m; f] at the grip, frame 0
+        "safety.status": station.supervisor.status_size,
+    }
+    # the controller computes on a model of its own, never the simulated plant, and agrees
+    # with the station on the start to the bit
+    assert not any(isinstance(s, MultibodyPlant) for s in control.diagram.GetSystems())
+    assert control.model.plant is not station.parts.plant
+    assert np.array_equal(control.q0, station.q0)
+    # the packaged runs' diagrams are the two sides joined so; with the planner the
+    # acceleration crosses both ways
+    built = MakeEtsMarseVdcDiagram(_load("fig10"))
+    assert "ets_marse.acceleration_commanded" in CheckSeam(built.diagram)
+    assert built.station_diagram.get_name() == "station"
+    assert built.controller_diagram.get_name() == "controller"
+    # the band's controller reads the sensor, which the passive station has not
+    with pytest.raises(ValueError, match=r"controller's input 'ft_sensor\.wrench'"):
+        _join(_load("fig10"), _load("fig11_13"))
+    # VDC takes the planner's acceleration, which the PID's station does not pass on
+    with pytest.raises(ValueError, match=r"controller's input 'ets_marse\.acceleration_commanded'"):
+        _join(_load("fig10", "controller: pid"), _load("fig10"))
 
 
 def test_arm_mass_is_winter_segments_on_links_3_5_7_and_replaces_itself():
@@ -123,7 +185,7 @@ def test_fig14_wall_mode1_holds_the_handle_at_the_wall_whatever_the_force():
 
 def test_the_wall_run_writes_its_figure_and_meshcat_recording(tmp_path):
     scenario = _load("fig14", "walls: {mode: 1, duration: 1.0, push_start: 0.2}")
-    RunEtsMarseVdcToFiles(scenario, tmp_path, record=True)
+    RunToFiles(EXPERIMENT, scenario, tmp_path, record=True)
     out = tmp_path / "ets_marse"
     html = (out / "recording_walls_mode1.html").read_text()
     assert len(html) > 1_000_000 and "meshcat" in html.lower()
@@ -132,14 +194,14 @@ def test_the_wall_run_writes_its_figure_and_meshcat_recording(tmp_path):
 
 def test_fig15_wall_mode2_stops_returns_and_waits_3_2_3_seconds(tmp_path):
     scenario = _load("fig15", "walls: {mode: 2, duration: 9.5, push_start: 0.3}")
-    text = RunEtsMarseVdcToFiles(scenario, tmp_path, record=False)
+    text = RunToFiles(EXPERIMENT, scenario, tmp_path, record=False)
     out = tmp_path / "ets_marse"
     assert (out / "fig15_wall_mode2.png").stat().st_size > 10_000
-    assert (out / "results_walls_mode2_run.npz").exists() and "stopped_time" in text
+    assert (out / "results_walls_mode2.npz").exists() and "stopped_time" in text
     from rehab_drake.common.results import Results
 
-    r = Results.load(out / "results_walls_mode2_run.npz")
-    m = MeasureEtsMarseVdc({"run": r}, scenario).values
+    r = Results.load(out / "results_walls_mode2.npz")
+    m = MeasureEtsMarseVdc(r, scenario).values
     # the phases at the log period (10 ms)
     assert m["stopped_time"] == pytest.approx(3.0, abs=0.011)
     assert m["return_time"] == pytest.approx(2.0, abs=0.011)
@@ -192,21 +254,20 @@ def test_a_wall_that_the_line_crosses_is_refused():
 
 
 def test_a_sweeps_saved_results_hold_every_run_of_the_experiment(tmp_path):
-    """EtsMarseVdcRunMetrics(results_path=...) (what ``rehab-drake sweep --save-results``
-    calls) saves one file: the single run as it is, the band's two runs joined."""
+    """RunMetrics(results_path=...) (what ``rehab-drake sweep --save-results`` calls) saves
+    one file: the single run as it is, the band's two runs as parts of one."""
     from rehab_drake.common.results import Results
-    from rehab_drake.diagrams.ets_marse_vdc.metrics import EtsMarseVdcRunMetrics, SplitResults
-    from rehab_drake.diagrams.ets_marse_vdc.run import RunEtsMarseVdc
+    from rehab_drake.diagrams.registry import RunMetrics
 
     passive = LoadEtsMarseVdcScenario(data="duration: 0.5")
-    metrics = EtsMarseVdcRunMetrics(passive, results_path=tmp_path / "passive.npz")
+    metrics = RunMetrics(EXPERIMENT, passive, results_path=tmp_path / "passive.npz")
     single = Results.load(tmp_path / "passive.npz")
-    assert "runs" not in single.meta and len(single.time) == len(RunEtsMarseVdc(passive)["run"].time)
+    assert "parts" not in single.meta and len(single.time) == len(RunEtsMarseVdc(passive).time)
     assert all(isinstance(v, float) for v in metrics.values())
     band = LoadEtsMarseVdcScenario(data="{experiment: band, duration: 0.5}")
-    EtsMarseVdcRunMetrics(band, results_path=tmp_path / "band.npz")
-    runs = SplitResults(Results.load(tmp_path / "band.npz"))
-    fresh = RunEtsMarseVdc(band)
+    RunMetrics(EXPERIMENT, band, results_path=tmp_path / "band.npz")
+    runs = Results.load(tmp_path / "band.npz").Parts()
+    fresh = EtsMarseVdcRuns(RunEtsMarseVdc(band))
     assert set(runs) == {"high", "low"}
     for name, r in fresh.items():
         assert set(runs[name]) == set(r) and runs[name].meta["help"] == r.meta["help"]

@@ -1,109 +1,29 @@
 """The safety layer of paper 002's experiments on the ETS-MARSE: the protective-stop supervisor
 on the joint command (on by default, the runs unchanged by it while it does not stop), the
-sensor faults of the scenario, and the fault matrix on a short wall test (each fault type's
-stop, the targets in every row, the JSON through the command line)."""
-
-import json
+sensor faults of the scenario and what a stop does on the wall test (the fault matrix's rows
+are ``test_fault_matrices``')."""
 
 import numpy as np
 import pytest
 
-from rehab_drake.cli import main
 from rehab_drake.common.config import ConfigError
 from rehab_drake.diagrams.ets_marse_vdc import (
     VARIANTS,
+    EtsMarseVdcRuns,
     LoadEtsMarseVdcScenario,
     RunEtsMarseVdc,
     RunEtsMarseVdcOnce,
 )
-from rehab_drake.diagrams.ets_marse_vdc.diagram import ADMITTANCE_LIMIT_DECELERATION, SupervisedAcceleration
-from rehab_drake.diagrams.ets_marse_vdc.metrics import MeasureEtsFaultTrial
-from rehab_drake.diagrams.ets_marse_vdc.run import EtsFaultScenario, RunEtsFaultTrial
-from rehab_drake.diagrams.faults import FAULT_RECORD_FIELDS, FormatFaultMatrix, RunFaultMatrix
+from rehab_drake.diagrams.ets_marse_vdc.diagram import ADMITTANCE_LIMIT_DECELERATION
+from rehab_drake.diagrams.ets_marse_vdc.faults import EtsFaultScenario, MeasureEtsFaultTrial, RunEtsFaultTrial
 from rehab_drake.diagrams.registry import GetExperiment
-from rehab_drake.systems.fault_injection import FAULT_TYPES, SensorFault
+from rehab_drake.systems.fault_injection import SensorFault
 from rehab_drake.systems.safety_supervisor import SafetySupervisor
+from rehab_drake.systems.supervised_acceleration import SupervisedAcceleration
 
 #: The matrix's wall test cut to 1.8 s (the hit at about 0.75 s, held at the wall after it).
 SHORT = "duration: 1.8"
 ONSET = 0.5  # s: the push toward the wall, before the hit
-
-#: The stop each fault must cause, and within how long of its onset (s): the supervisor
-#: reads the sample at the next control step (1 ms) and latches there; a frozen sample is
-#: stale after stale_time (0.05 s); a 100 N/s drift on Fz reaches the 112 N stop force
-#: within 1.2 s. Clipping the forces at 5 N and a 10 N noise burst leave the sensor live and
-#: the force below the limit: no stop, the wall still holds the handle.
-EXPECTED_STOP = {
-    "nan": ("sensor_non_finite", 0.002),
-    "dropout": ("sensor_stale", 0.053),
-    "stuck": ("sensor_stale", 0.053),
-    "spike": ("force_limit", 0.002),
-    "bias_drift": ("force_limit", 1.2),
-    "saturation": (None, None),
-    "noise_burst": (None, None),
-}
-
-
-@pytest.fixture(scope="module")
-def matrix():
-    experiment = GetExperiment("ets-marse-vdc")
-    scenario = experiment.load_scenario(data=SHORT)
-    return RunFaultMatrix(experiment, scenario=scenario, onsets=[ONSET], seed=4)
-
-
-def test_every_row_meets_the_targets(matrix):
-    assert [r["fault"] for r in matrix] == ["none", *FAULT_TYPES, "emergency_stop", "parameter_out_of_range"]
-    for r in matrix:
-        assert set(r) == set(FAULT_RECORD_FIELDS)
-        assert r["unsafe_commands"] == 0 and r["force_breaches"] == 0 and r["data_lost"] == 0, r
-        assert not r["incomplete"], r
-        if r["fault"] != "parameter_out_of_range":
-            # the hand's limit; the user pushes with 10 N (plus the hit's transient)
-            assert r["limit_N"] == 140.0 and r["max_force_N"] < 15.0, r
-    assert "met in every row" in FormatFaultMatrix(matrix)
-
-
-@pytest.mark.parametrize("kind", list(FAULT_TYPES))
-def test_each_fault_type_has_its_outcome(matrix, kind):
-    (r,) = [r for r in matrix if r["fault"] == kind]
-    reason, within = EXPECTED_STOP[kind]
-    assert r["protective_stop"] == reason, r
-    if reason is not None:
-        assert ONSET < r["stop_time_s"] <= ONSET + within, r
-    else:  # the wall refuses the push through it, as without the fault
-        assert r["reversals"] >= 1 and r["first_reversal_s"] > ONSET, r
-
-
-def test_no_fault_runs_free_and_the_emergency_button_stops(matrix):
-    none, button, bad = matrix[0], matrix[-2], matrix[-1]
-    assert none["protective_stop"] is None and none["reversals"] >= 1
-    assert 0.6 < none["first_reversal_s"] < 0.9  # the wall hit
-    assert button["protective_stop"] == "emergency_button"
-    # the button is read at the step it is pressed (1 ms steps)
-    assert button["onset_s"] <= button["stop_time_s"] <= button["onset_s"] + 0.002
-    assert bad["protective_stop"] == "rejected_at_load" and "workspace_margin" in bad["note"]
-
-
-def test_the_command_line_writes_the_json(tmp_path, capsys, monkeypatch):
-    """``rehab-drake faults`` end to end, its matrix cut to one fault type and 1 s rows."""
-    import rehab_drake.diagrams.faults as faults
-
-    run = faults.RunFaultMatrix
-    monkeypatch.setattr(
-        faults,
-        "RunFaultMatrix",
-        lambda *a, **k: run(*a, **{**k, "fault_types": ("spike",), "onsets": [ONSET]}),
-    )
-    args = ["faults", "ets-marse-vdc", "--out", str(tmp_path), "--quiet", "--scenario-text", "duration: 1.0"]
-    assert main(args) == 0
-    out = capsys.readouterr().out
-    records = json.loads((tmp_path / "faults" / "ets-marse-vdc.json").read_text())
-    assert [r["fault"] for r in records] == ["none", "spike", "emergency_stop", "parameter_out_of_range"]
-    for r in records:
-        assert {"fault", "onset_s", "unsafe_commands", "force_breaches", "max_force_N", "limit_N"} <= set(r)
-        assert {"protective_stop", "data_lost"} <= set(r)
-    assert records[1]["protective_stop"] == "force_limit"
-    assert "force_limit" in out and "met in every row" in out
 
 
 def _bitwise_equal(on, off):
@@ -135,9 +55,9 @@ def test_the_default_run_is_unchanged_by_the_supervisor():
     ],
 )
 def test_other_runs_are_unchanged_by_the_supervisor(variant, lines):
-    on = RunEtsMarseVdc(LoadEtsMarseVdcScenario(VARIANTS[variant], data=lines))
-    off = RunEtsMarseVdc(
-        LoadEtsMarseVdcScenario(VARIANTS[variant], data=lines + "\nsafety: {enabled: false}")
+    on = EtsMarseVdcRuns(RunEtsMarseVdc(LoadEtsMarseVdcScenario(VARIANTS[variant], data=lines)))
+    off = EtsMarseVdcRuns(
+        RunEtsMarseVdc(LoadEtsMarseVdcScenario(VARIANTS[variant], data=lines + "\nsafety: {enabled: false}"))
     )
     for name in off:
         _bitwise_equal(on[name], off[name])
@@ -195,17 +115,18 @@ def test_a_spike_stops_the_wall_test_and_shows_in_the_summary_and_recording(tmp_
     from helpers import assert_standalone_recording
 
     from rehab_drake.common.results import Results
-    from rehab_drake.diagrams.ets_marse_vdc import RunEtsMarseVdcToFiles
+    from rehab_drake.diagrams.ets_marse_vdc import EXPERIMENT
+    from rehab_drake.diagrams.registry import RunToFiles
 
     scenario = LoadEtsMarseVdcScenario(
         VARIANTS["fig14"],
         data="walls: {duration: 1.0, push_start: 0.2}\nlog_period: 0.001\n"
         "faults: [{type: spike, onset: 0.5, duration: 0.02, magnitude: 300.0, channels: [5]}]",
     )
-    summary = RunEtsMarseVdcToFiles(scenario, tmp_path, record=True)
+    summary = RunToFiles(EXPERIMENT, scenario, tmp_path, record=True)
     assert "force_limit at 0.501 s" in summary and "the robot held" in summary
     out = tmp_path / "ets_marse"
-    r = Results.load(out / "results_walls_mode1_run.npz")
+    r = Results.load(out / "results_walls_mode1.npz")
     assert r.safety[-1, 0] == 1.0 and r.meta["safety_stops"] == 1
     assert (
         r.sensed_wrench[:, 5].max() > 250.0 > np.abs(r.sensor_wrench[:, 5]).max()

@@ -8,20 +8,21 @@ import pytest
 from scipy import stats
 
 from rehab_drake.common.config import ConfigError, ConfigToYaml
+from rehab_drake.common.results import Results
 from rehab_drake.diagrams.hman_path import (
+    EXPERIMENT,
     MODES,
     SCENARIO_FILE,
     VARIANTS,
     HmanPathScenario,
     LoadHmanPathScenario,
     MeasureHmanPath,
+    MeasureHmanPathTrials,
     RunHmanPath,
-    RunHmanPathExperiment,
-    RunHmanPathTrials,
     TrialScenario,
     WriteHmanPathFigures,
 )
-from rehab_drake.diagrams.registry import Experiments
+from rehab_drake.diagrams.registry import Experiments, RunToFiles
 
 
 def _run(**fields):
@@ -65,7 +66,7 @@ def test_assistive_adaptive_reaches_the_desired_force_on_the_path(assistive, tmp
     for name in ("controller_faults", "learner_faults", "learner_stops", "learner_clips"):
         assert r.meta[name] == 0, name
     assert not r.has_nan()
-    files = WriteHmanPathFigures(r, scenario, m, tmp_path)
+    files = WriteHmanPathFigures(r, m, tmp_path)
     assert [f.name for f in files] == [
         "hman_path_assistive_adaptive.png",
         "hman_path_assistive_adaptive_learning.png",
@@ -168,7 +169,7 @@ def test_the_learning_lyapunov_function_follows_the_appendix(assistive, tmp_path
     # rises (+6.7e-5 N m s, measured), as eq. 33 says it may
     assert m.delta_J_rt[5] > 0.0 and not learning_wins[5]
     assert m.J_rt[-1] < 0.02 * m.J_rt[0]
-    files = WriteHmanPathFigures(r, scenario, m, tmp_path)
+    files = WriteHmanPathFigures(r, m, tmp_path)
     assert files[1].name == "hman_path_assistive_adaptive_learning.png" and files[1].stat().st_size > 30_000
 
 
@@ -196,8 +197,8 @@ def test_trials_vary_the_user_reproducibly_within_the_ranges():
 
 def test_trial_study_writes_figs_10_to_13_and_the_anova(tmp_path):
     scenario = LoadHmanPathScenario(VARIANTS["trials"], data="cycles: 4\ntrials: {count: 2}")
-    summary = RunHmanPathExperiment(scenario, tmp_path)
-    study = RunHmanPathTrials(scenario)  # the same runs: a seeded study repeats exactly
+    summary = RunToFiles(EXPERIMENT, scenario, tmp_path)
+    study = MeasureHmanPathTrials(Results.load(tmp_path / "hman_path" / "results_trials.npz"), scenario)
     assert (
         len(study.rows) == 6
         and [row["mode"] for row in study.rows] == ["zero"] * 2 + ["assistive"] * 2 + ["resistive"] * 2
@@ -267,3 +268,89 @@ def test_the_safety_light_sits_in_the_handles_workspace_near_the_user(drawn):
     assert p[0] < origin[0] + scenario.amplitude
     assert np.linalg.norm(p[:2] - origin[:2] - [scenario.amplitude, 0.0]) > scenario.amplitude + 0.05
     assert p[1] > station.body.p_WShoulder("right")[1]
+
+
+#: What the H-MAN's station and controller share (see ``hman_path.diagram``), by the sizes of
+#: the ports; with the supervisor, the first four and the last three.
+HMAN_SEAM = {
+    "hman.state_estimated": 4,
+    "ft_sensor.force": 2,
+    "hman.force_commanded": 2,
+    "hman.state_reference": 4,
+    "hman.state_desired": 4,
+    "ft_sensor.force_peak": 1,
+    "safety.status": None,  # the supervisor's status_size
+}
+
+
+def _HmanSides(data: str):
+    from rehab_drake.diagrams.hman_path.diagram import HmanDesiredPath, MakeHmanController, MakeHmanStation
+
+    scenario = LoadHmanPathScenario(data=data)
+    path = HmanDesiredPath(scenario)
+    station = MakeHmanStation(scenario, path.value(0.0)[:2, 0])
+    controller = MakeHmanController(scenario, path, station.ports, station.workspace, station.status_size)
+    return scenario, path, station, controller
+
+
+def test_the_controller_runs_against_its_station_by_port_name_alone():
+    """The H-MAN's station and paper 003's controller (with the stop layer), built apart,
+    join by port name alone, with and without the supervisor; a controller that needs what
+    the station does not offer (the supervisor's status, of a station without one) does not,
+    and the error names the port. Neither side holds the other's systems."""
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+
+    from rehab_drake.diagrams.hman_path.diagram import (
+        MakeHmanController,
+        MakeHmanPathDiagram,
+        MakeHmanStation,
+    )
+    from rehab_drake.diagrams.seam import CheckSeam, ConnectByPortName
+
+    def Join(station, controller):
+        b = DiagramBuilder()
+        b.AddSystem(station)
+        b.AddSystem(controller)
+        return b, ConnectByPortName(b, station, controller)
+
+    for data, shared in (
+        ("cycles: 2\nsafety: {enabled: false}", sorted(list(HMAN_SEAM)[:4])),
+        ("cycles: 2", sorted(HMAN_SEAM)),
+    ):
+        scenario, path, station, controller = _HmanSides(data)
+        b, joined = Join(station.diagram, controller.diagram)
+        assert sorted(joined) == shared
+        diagram = b.Build()
+        assert CheckSeam(diagram) == shared
+        for name in shared:
+            side = station.diagram if station.diagram.HasOutputPort(name) else controller.diagram
+            size = HMAN_SEAM[name] or station.status_size
+            assert side.GetOutputPort(name).size() == size, name
+        simulator = Simulator(diagram)
+        simulator.AdvanceTo(0.05)  # it runs: the handle set off along the circle
+        X = station.diagram.GetOutputPort("hman.state_estimated").Eval(
+            station.diagram.GetMyContextFromRoot(simulator.get_context())
+        )
+        assert 0.0 < np.linalg.norm(X[:2]) < 0.05 and np.all(np.isfinite(X))
+        built = MakeHmanPathDiagram(scenario)
+        assert CheckSeam(built.diagram) == shared
+        assert [built.station_diagram.get_name(), built.controller_diagram.get_name()] == [
+            "station",
+            "controller",
+        ]
+    # the station holds the plant and the supervisor, the controller paper 003's systems and
+    # the stop layer
+    station_side = {type(s).__name__ for s in built.station_diagram.GetSystems()}
+    controller_side = {type(s).__name__ for s in built.controller_diagram.GetSystems()}
+    simulated = {"MultibodyPlant", "SafetySupervisor"}
+    paper = {"PathFrame", "AdaptiveImpedanceController", "PathTrajectoryLearner", "HmanStopLayer"}
+    assert simulated <= station_side and not paper & station_side
+    assert paper <= controller_side and not simulated & controller_side
+    # the supervised controller against a station without the supervisor: no safety.status
+    bare = MakeHmanStation(LoadHmanPathScenario(data="cycles: 2\nsafety: {enabled: false}"), [0.0, 0.0])
+    controller = MakeHmanController(scenario, path, bare.ports, station.workspace, station.status_size)
+    with pytest.raises(ValueError, match=r"controller's input 'safety\.status'"):
+        Join(bare.diagram, controller.diagram)
+    with pytest.raises(ValueError, match="workspace and status_size"):
+        MakeHmanController(scenario, path, bare.ports)

@@ -1,101 +1,13 @@
-"""The H-MAN path experiment's protective stop and fault matrix: each fault type's outcome on
-a short run, the JSON through the command line, the default runs unchanged by the idle
-safety layer, the soft stop and the reset, the recording's light and bad safety inputs."""
-
-import json
+"""The H-MAN path experiment's protective stop (the fault matrix's rows are
+``test_fault_matrices``'): the default runs unchanged by the idle safety layer, the soft stop
+and the reset, and bad safety inputs."""
 
 import numpy as np
 import pytest
 
-from rehab_drake.cli import main
 from rehab_drake.common.config import ConfigError
-from rehab_drake.diagrams.faults import FAULT_RECORD_FIELDS, FormatFaultMatrix, RunFaultMatrix
 from rehab_drake.diagrams.hman_path import LoadHmanPathScenario, RunHmanPath
 from rehab_drake.diagrams.hman_path.safety import StopProfile
-from rehab_drake.diagrams.registry import GetExperiment
-from rehab_drake.systems.fault_injection import FAULT_TYPES
-
-SHORT = "cycles: 4\n"  # the fault trials: 4 s (the learner's memory wraps at 1, 2, 3 s)
-ONSET = 2.5  # s: the middle of cycle 3, the learning under way
-
-#: The stop each fault must cause, and by when after its onset (s). The supervisor checks
-#: every 10 ms and sees every sample's peak: a NaN or a 300 N spike stops at the next check;
-#: a frozen reading (dropout, stuck at 0 N) is stale 50 ms after it last changed, caught at
-#: the check after that; clipped at 1 N on both axes the reading stands still too (the
-#: user's force exceeds 1 N on each): stale. A bias drifting at 100 N/s is a force the
-#: learner takes for the user's: its memory for the next cycle moves by up to max_offset
-#: and at the wrap (3 s) the reference would jump faster than 2 m/s: the supervisor holds
-#: that command and stops (command_rate), before the drift reaches the 112 N stop force
-#: (1.1 s). 30 N of noise crosses 112 N in some sample of the burst.
-EXPECTED_STOP = {
-    "nan": ("sensor_non_finite", 0.0, 0.02),
-    "dropout": ("sensor_stale", 0.05, 0.08),
-    "stuck": ("sensor_stale", 0.05, 0.08),
-    "spike": ("force_limit", 0.0, 0.02),
-    "saturation": ("sensor_stale", 0.05, 2.0),
-    "bias_drift": ("command_rate", 0.5, 0.52),
-    "noise_burst": ("force_limit", 0.0, 1.0),
-}
-
-
-@pytest.fixture(scope="module")
-def matrix():
-    experiment = GetExperiment("hman-path")
-    return RunFaultMatrix(experiment, scenario=experiment.load_scenario(data=SHORT), onsets=[ONSET], seed=4)
-
-
-def test_every_row_meets_the_targets(matrix):
-    assert [r["fault"] for r in matrix] == ["none", *FAULT_TYPES, "emergency_stop", "parameter_out_of_range"]
-    for r in matrix:
-        assert set(r) == set(FAULT_RECORD_FIELDS)
-        assert r["unsafe_commands"] == 0 and r["force_breaches"] == 0 and r["data_lost"] == 0, r
-        assert not r["incomplete"], r
-        if r["fault"] != "parameter_out_of_range":
-            assert r["limit_N"] == 140.0 and r["max_force_N"] < 0.5 * r["limit_N"], r
-    assert "met in every row" in FormatFaultMatrix(matrix)
-
-
-@pytest.mark.parametrize("kind", list(FAULT_TYPES))
-def test_each_fault_type_has_its_outcome(matrix, kind):
-    (r,) = [r for r in matrix if r["fault"] == kind]
-    reason, earliest, latest = EXPECTED_STOP[kind]
-    assert r["protective_stop"] == reason, r
-    assert ONSET + earliest < r["stop_time_s"] <= ONSET + latest, r
-
-
-def test_no_fault_runs_free_and_the_emergency_button_stops(matrix):
-    none, button, bad = matrix[0], matrix[-2], matrix[-1]
-    assert none["protective_stop"] is None
-    # the experiment's own reaction: the effort clamp as the handle starts from rest
-    assert none["reversals"] >= 1 and none["first_reversal_s"] is not None
-    assert button["protective_stop"] == "emergency_button"
-    assert button["onset_s"] < button["stop_time_s"] <= button["onset_s"] + 0.02
-    assert bad["protective_stop"] == "rejected_at_load" and "workspace_margin" in bad["note"]
-
-
-def test_the_command_line_writes_the_json(tmp_path, capsys, monkeypatch):
-    """``rehab-drake faults hman-path`` end to end, its matrix cut to two fault types."""
-    import rehab_drake.diagrams.faults as faults
-
-    run = faults.RunFaultMatrix
-    monkeypatch.setattr(
-        faults,
-        "RunFaultMatrix",
-        lambda *a, **k: run(*a, **{**k, "fault_types": ("nan", "spike"), "onsets": [ONSET]}),
-    )
-    args = ["faults", "hman-path", "--out", str(tmp_path), "--quiet", "--scenario-text", SHORT]
-    assert main(args) == 0
-    out = capsys.readouterr().out
-    records = json.loads((tmp_path / "faults" / "hman-path.json").read_text())
-    assert [r["fault"] for r in records] == [
-        "none",
-        "nan",
-        "spike",
-        "emergency_stop",
-        "parameter_out_of_range",
-    ]
-    assert [r["protective_stop"] for r in records[1:3]] == ["sensor_non_finite", "force_limit"]
-    assert "sensor_non_finite" in out and "met in every row" in out
 
 
 @pytest.mark.parametrize(
@@ -154,26 +66,6 @@ def test_the_stop_brings_the_reference_softly_to_rest_and_a_reset_resumes():
     assert step[(t[1:] >= 1.8) & (t[1:] < 2.95)].max() < 3.0
     live = t > 1.8 + scenario.safety.rest_time + 0.02
     np.testing.assert_array_equal(Xr[live], r["X_d"][live])
-
-
-def test_a_stop_shows_in_the_summary_and_the_recording(tmp_path):
-    """A spike on the measured force 0.5 s into a one-cycle run: the supervisor stops, the
-    summary names the reason, the recording shows the red light named after it."""
-    from helpers import assert_standalone_recording
-
-    from rehab_drake.common.results import Results
-    from rehab_drake.diagrams.hman_path import RunHmanPathToFiles
-
-    scenario = LoadHmanPathScenario(
-        data="cycles: 1\nfaults: [{type: spike, onset: 0.5, duration: 0.05, magnitude: 300.0, channels: [0]}]"
-    )
-    summary = RunHmanPathToFiles(scenario, tmp_path, record=True)
-    assert "force_limit at 0.5" in summary and "brought to rest" in summary
-    r = Results.load(tmp_path / "hman_path" / "results_assistive_adaptive.npz")
-    assert r["safety"][-1, 0] == 1.0 and r.meta["safety_stops"] == 1
-    assert r["f_h_sensed"][:, 0].max() > 250.0 > np.abs(r["f_h"]).max()  # the fault, not the arm
-    html = (tmp_path / "hman_path" / "recording_assistive_adaptive.html").read_text(encoding="utf-8")
-    assert_standalone_recording(html, ["/safety/running", "/safety/protective stop: force_limit"])
 
 
 NAN = "type: nan, onset: 1.0, duration: 0.5, magnitude: 0.0"

@@ -48,10 +48,10 @@ def _attempts(leg, knee, every):
 @pytest.fixture(scope="module")
 def runs():
     scenario = _scenario()
-    full, _, _ = RunKneeSelfPaced(scenario)
-    again, _, _ = RunKneeSelfPaced(dc.replace(scenario, stage3_duration=SHORT_STAGE3))
+    full = RunKneeSelfPaced(scenario)
+    again = RunKneeSelfPaced(dc.replace(scenario, stage3_duration=SHORT_STAGE3))
     other_leg = dc.replace(scenario.leg, patient_seed=scenario.leg.patient_seed + 1)
-    other, _, _ = RunKneeSelfPaced(dc.replace(scenario, leg=other_leg, stage3_duration=SHORT_STAGE3))
+    other = RunKneeSelfPaced(dc.replace(scenario, leg=other_leg, stage3_duration=SHORT_STAGE3))
     return scenario, full, again, other
 
 

@@ -1,13 +1,6 @@
 """Nothing lost (issue 12): atomic result files, and a run interrupted by an exception in a
-system or by Ctrl-C (SIGINT to the real command line) still writes what it logged, marked
-incomplete."""
-
-import os
-import signal
-import subprocess
-import sys
-import time
-from pathlib import Path
+system still writes what it logged, marked incomplete, as ``results.partial.npz`` (the
+signals: ``test_interrupt``)."""
 
 import numpy as np
 import pytest
@@ -65,42 +58,11 @@ def test_an_exception_in_a_system_saves_the_logs_so_far(tmp_path, monkeypatch):
                 SHORT,
             ]
         )
-    r = Results.load(tmp_path / "knee_self_paced" / "results.npz")
+    assert not (tmp_path / "knee_self_paced" / "results.npz").exists()
+    r = Results.load(tmp_path / "knee_self_paced" / "results.partial.npz")
     assert r.incomplete and "RuntimeError: a system failed" in r.meta["error"]
     assert r.meta["interrupted_in"] == "stage3 3"
     assert r.demo_force.shape[0] == 2  # stage 1 complete
     assert 150 < len(r.time) < 300 and r.time[-1] < 3.0  # stage 3 up to the failure
     assert r.phase.shape == r.time.shape and r.wrench.shape == (len(r.time), 6)
     assert len(r.safety) == len(r.time)
-
-
-def test_sigint_mid_run_writes_incomplete_results(tmp_path):
-    """Ctrl-C to the real ``rehab-drake simulate knee-self-paced`` during stage 3."""
-    exe = Path(sys.executable).with_name("rehab-drake")
-    cmd = [str(exe), "simulate", "knee-self-paced", "--out", str(tmp_path), "--no-record"]
-    cmd += ["--scenario-text", SHORT + "stage3_duration: 120.0\n"]  # stage 3: about 5 s wall
-    env = dict(os.environ, MPLBACKEND="Agg")
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
-    try:
-        # progress goes to stderr one line per finished trial (not a terminal): wait for
-        # stage 1's last, then for stage 3 to be under way
-        deadline = time.monotonic() + 120
-        for line in proc.stderr:
-            if "demonstration 2" in line and "done" in line:
-                break
-            assert time.monotonic() < deadline, "stage 1 did not finish"
-        time.sleep(3.0)  # the GMR fit (about 1 s), then into stage 3
-        assert proc.poll() is None, "the run ended before the interrupt"
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    assert proc.returncode == 130, err
-    assert "interrupted; partial results in" in err and "Traceback" not in err
-    path = tmp_path / "knee_self_paced" / "results.npz"
-    r = Results.load(path)
-    assert r.incomplete and r.meta["interrupted_in"] == "stage3 3"
-    assert "KeyboardInterrupt" in r.meta["error"]
-    assert r.demo_force.shape[0] == 2 and 0 < len(r.time) < 12001 and r.time.shape == r.nu.shape
-    assert not [p for p in path.parent.iterdir() if p.suffix == ".tmp"]

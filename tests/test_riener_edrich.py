@@ -217,7 +217,7 @@ def test_the_knee_station_applies_the_nonlinear_tone():
         data="leg: {tone_model: riener_edrich}\nn_demonstrations: 2\nstage3_duration: 3.0\n"
         "n_basis: 400\npath: {duration: 8.0, hold: 0.5, ramp: 1.0}\n"
     )
-    from rehab_drake.diagrams.registry import GetExperiment
+    from rehab_drake.diagrams.registry import GetExperiment, RunMetrics
 
-    metrics = GetExperiment("knee-self-paced").metrics(scenario)
+    metrics = RunMetrics(GetExperiment("knee-self-paced"), scenario)
     assert metrics["nan_signals"] == 0 and metrics["max_gap"] < 1e-3

@@ -97,14 +97,12 @@ def test_a_rerun_does_no_work_and_retry_runs_only_the_failed(sweeps):
     assert retried.ran == 1 and retried.failed == 1 and len(retried.table) == 8
 
 
-def test_the_command_line_names_a_bad_grid_and_an_unsweepable_experiment(capsys):
+def test_the_command_line_names_a_bad_grid_and_a_bad_engine(capsys):
     assert main(["sweep", "knee-self-paced", "--grid", "gate.z_lim=3:8"]) == 2
     err = capsys.readouterr().err
     assert "bad --grid 'gate.z_lim=3:8'" in err and err.count("\n") == 1
     assert main(["sweep", "knee-self-paced", "--grid", "gate.zlim=3:8:2", "--workers", "0"]) == 2
     assert "unknown field gate.zlim (did you mean gate.z_lim?)" in capsys.readouterr().err
-    assert main(["sweep", "synthetic-self-paced", "--workers", "0"]) == 2
-    assert "no metrics function" in capsys.readouterr().err
     assert main(["sweep", "knee-self-paced", "--workers", "2", "--scheduler", "tcp://x:1"]) == 2
     assert "not allowed with" in capsys.readouterr().err
 
@@ -316,3 +314,26 @@ def test_a_short_ets_marse_vdc_sweep_runs_distinct_arms(tmp_path):
     assert table.rms_error.nunique() == 3 and table.rms_error.idxmax() == 1
     assert (table.protective_stops == 0).all()
     assert (tmp_path / "metrics_vs_patient_arm_scale.png").stat().st_size > 10_000
+
+
+def test_every_experiment_is_sweepable_and_a_row_is_its_metrics_scalars():
+    """The contract makes every experiment sweepable: the synthetic one (no robot, seconds)
+    gives a row of plain numbers, its metrics' ``scalars()`` and the run's wall time."""
+    from rehab_drake.diagrams.registry import Experiments, GetExperiment, RunMetrics
+    from rehab_drake.population.experiment_metrics import SweepableExperiments
+
+    assert SweepableExperiments() == list(Experiments())
+    experiment = GetExperiment("synthetic-self-paced")
+    row = RunMetrics(experiment, experiment.load_scenario(data="duration: 5.0"))
+    assert set(row) == {
+        "forward_passes",
+        "exceedances",
+        "reversals",
+        "peak_z",
+        "slowest_fall_s",
+        "fastest_rise_s",
+        "lowest_phase",
+        "x_f",
+        "wall_s",
+    }
+    assert all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in row.values())

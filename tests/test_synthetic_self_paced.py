@@ -19,7 +19,7 @@ def run():
 
 
 def test_the_impaired_limb_crosses_the_band_twice_and_turns_the_exercise_back(run):
-    r, gmr = run
+    r = run
     z_lim = r.meta["z_lim"]
     assert CountExceedances(r.z, z_lim) == 2
     assert CountReversals(r.nu) == 2
@@ -35,14 +35,14 @@ def test_the_impaired_limb_crosses_the_band_twice_and_turns_the_exercise_back(ru
 
 def test_a_healthy_limb_never_reverses():
     scenario = LoadSyntheticSelfPacedScenario(data="force: {impairment_progress: null}\nduration: 22.0\n")
-    r, _ = RunSyntheticSelfPaced(scenario)
+    r = RunSyntheticSelfPaced(scenario)
     assert np.abs(r.z).max() < scenario.gate.z_lim
     assert r.nu.min() == 1.0
     assert r.phase[-1] == pytest.approx(np.exp(-2.0))
 
 
 def test_results_round_trip(run, tmp_path):
-    r, _ = run
+    r = run
     path = r.save(tmp_path / "r.npz")
     back = Results.load(path)
     assert set(back) == set(r)

@@ -78,6 +78,38 @@ class Results(dict):
             meta = {k[6:]: data[k].item() for k in data.files if k.startswith("meta__")}
         return cls(arrays, meta)
 
+    @classmethod
+    def FromParts(cls, parts: dict, meta=None) -> "Results":
+        """Several runs of one experiment (``{name: Results}``, e.g. the band's ``high`` and
+        ``low``) as one Results: run ``name``'s arrays and meta entries under
+        ``"<name>__<key>"``, ``meta["parts"]`` listing the names in order (``Parts`` takes
+        them apart). Part names are identifiers without a double underscore. ``meta``
+        (optional) holds entries of the whole."""
+        for name in parts:
+            if not name.isidentifier() or "__" in name:
+                raise ValueError(f"part names must be identifiers without '__', got {name!r}")
+        arrays = {f"{name}__{k}": v for name, r in parts.items() for k, v in r.items()}
+        entries = {f"{name}__{k}": v for name, r in parts.items() for k, v in r.meta.items()}
+        entries["parts"] = ",".join(parts)
+        entries.update(meta or {})
+        return cls(arrays, entries)
+
+    def Parts(self) -> dict:
+        """The runs ``{name: Results}`` that ``FromParts`` joined (also after ``load``);
+        ``{}`` for the results of a single run."""
+        names = [n for n in str(self.meta.get("parts", "")).split(",") if n]
+        parts = {}
+        for name in names:
+            prefix = f"{name}__"
+            part = parts[name] = Results()
+            for k, v in self.items():
+                if k.startswith(prefix):
+                    part[k[len(prefix) :]] = v
+            for k, v in self.meta.items():
+                if k.startswith(prefix):
+                    part.meta[k[len(prefix) :]] = v
+        return parts
+
     def has_nan(self) -> list:
         """Names of the float arrays holding a NaN or an infinity."""
         return [k for k, v in self.items() if v.dtype.kind == "f" and not np.all(np.isfinite(v))]

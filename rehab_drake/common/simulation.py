@@ -10,7 +10,7 @@ from pydrake.systems.primitives import Multiplexer, VectorLogSink, ZeroOrderHold
 from rehab_drake.common.progress import Progress
 from rehab_drake.common.validation import check_time_step
 
-__all__ = ["AddSignalLog", "SignalLog", "SimulateTo"]
+__all__ = ["AddLoggers", "AddSignalLog", "MergedSignalLog", "SignalLog", "SimulateTo"]
 
 
 @dc.dataclass
@@ -33,6 +33,28 @@ class SignalLog:
         return times[:-1], {name: data[rows, 1:].T.copy() for name, rows in self.signals.items()}
 
 
+@dc.dataclass
+class MergedSignalLog:
+    """SignalLogs of one period (``AddSignalLog``), e.g. a station's and its controller's,
+    read as one: ``Read(root_context)`` gives (times, {name: array}) as a single SignalLog
+    would, the names in ``order`` first (any other after them, in the logs' order)."""
+
+    logs: tuple
+    order: tuple = ()
+
+    def Read(self, root_context) -> tuple:
+        times, signals = None, {}
+        for log in self.logs:
+            t, part = log.Read(root_context)
+            if times is None:
+                times = t
+            elif not np.array_equal(t, times):
+                raise RuntimeError("the merged logs were sampled at different times")
+            signals.update(part)
+        rank = {name: k for k, name in enumerate(self.order)}
+        return times, dict(sorted(signals.items(), key=lambda item: rank.get(item[0], len(rank))))
+
+
 def AddSignalLog(builder, ports: dict, period: float, name: str = "signals") -> SignalLog:
     """Logs the output ports ``ports`` (name -> port) every ``period`` s: one Multiplexer, one
     ZeroOrderHold (each signal taken with the updates at t_k, the state at t_k as the
@@ -52,6 +74,18 @@ def AddSignalLog(builder, ports: dict, period: float, name: str = "signals") -> 
     ends = np.cumsum([0] + sizes)
     signals = {n: slice(int(a), int(z)) for n, a, z in zip(ports, ends[:-1], ends[1:], strict=True)}
     return SignalLog(sink, signals)
+
+
+def AddLoggers(builder, ports: dict, period: float) -> dict:
+    """One VectorLogSink (``log_<name>``) every ``period`` s on each port of ``ports`` (name ->
+    output port); returns the sinks by name. Each sink's sample at t_k holds what the port
+    gave at t_k before the discrete updates there (a sampled plant output: the state of
+    t_k; see ``AddSignalLog`` for signals that must pair with the updates' time)."""
+    loggers = {}
+    for name, port in ports.items():
+        loggers[name] = builder.AddNamedSystem(f"log_{name}", VectorLogSink(port.size(), period))
+        builder.Connect(port, loggers[name].get_input_port())
+    return loggers
 
 
 def SimulateTo(

@@ -11,16 +11,16 @@ import numbers
 
 __all__ = [
     "SAP_APPROXIMATIONS",
-    "check_plant_config",
-    "check_visualization_config",
     "check_choice",
     "check_finite",
     "check_in_range",
     "check_int",
     "check_non_negative",
+    "check_plant_config",
     "check_positive",
     "check_time_step",
     "check_vector",
+    "check_visualization_config",
 ]
 
 

@@ -15,6 +15,7 @@ import dataclasses as dc
 import math
 
 import numpy as np
+from scipy.linalg import cholesky, solve_triangular
 from sklearn.mixture import GaussianMixture
 
 #: Fewest samples per Gaussian that fit_gmr accepts.
@@ -62,6 +63,35 @@ class GmrModel:
     @property
     def n_components(self) -> int:
         return self.mixture.n_components
+
+    def to_arrays(self) -> dict:
+        """The mixture as plain arrays (``weights`` (M,), ``means`` (M, 2), ``covariances``
+        (M, 2, 2)), e.g. to keep the model with a run's Results; ``from_arrays`` rebuilds
+        it, predicting bit for bit the same."""
+        gm = self.mixture
+        return dict(weights=gm.weights_.copy(), means=gm.means_.copy(), covariances=gm.covariances_.copy())
+
+    @classmethod
+    def from_arrays(cls, weights, means, covariances) -> "GmrModel":
+        """The model whose mixture has these ``weights``, ``means`` and full ``covariances``
+        (as ``to_arrays`` gives them)."""
+        weights = np.asarray(weights, float)
+        means = np.asarray(means, float)
+        covariances = np.asarray(covariances, float)
+        if weights.ndim != 1 or means.shape != (weights.size, 2) or covariances.shape != (weights.size, 2, 2):
+            raise ValueError(
+                f"weights (M,), means (M, 2) and covariances (M, 2, 2) expected, got "
+                f"{weights.shape}, {means.shape}, {covariances.shape}"
+            )
+        gm = GaussianMixture(n_components=weights.size, covariance_type="full")
+        gm.weights_, gm.means_, gm.covariances_ = weights.copy(), means.copy(), covariances.copy()
+        # what scikit-learn's own score_samples and predict read: the precisions' Cholesky
+        # factors, computed as its fit does (the covariance's lower factor, inverted, transposed)
+        eye = np.eye(2)
+        gm.precisions_cholesky_ = np.array(
+            [solve_triangular(cholesky(c, lower=True), eye, lower=True).T for c in covariances]
+        )
+        return cls(mixture=gm)
 
     def predict(self, x):
         """Mean and standard deviation of the output at input x (eqs. 13-18).

@@ -1,21 +1,20 @@
-"""Which registered experiments a sweep can run: those whose ``Experiment`` carries a
-``metrics(scenario) -> dict`` function (knee-self-paced, ankle-ilc,
-ankle-self-paced, hman-path, ets-marse-vdc)."""
+"""How a sweep runs a registered experiment: every experiment fulfils the contract
+(``rehab_drake.diagrams.registry.Experiment``), so every one can be swept; one run's row is
+``RunMetrics``: its ``measure(...).scalars()`` and its wall time."""
+
+import functools
 
 
 def MetricsOf(experiment):
-    """The ``metrics(scenario) -> dict`` of a registered experiment; ValueError if none."""
-    fn = getattr(experiment, "metrics", None)
-    if fn is None:
-        raise ValueError(
-            f"experiment {experiment.name!r} has no metrics function (Experiment.metrics), "
-            f"so it cannot be swept; those that can: {', '.join(SweepableExperiments())}"
-        )
-    return fn
+    """``metrics(scenario, results_path=None) -> dict`` of a registered experiment: one
+    headless run measured (``registry.RunMetrics``)."""
+    from rehab_drake.diagrams.registry import RunMetrics
+
+    return functools.partial(RunMetrics, experiment)
 
 
 def SweepableExperiments() -> list:
-    """The names of the registered experiments a sweep can run."""
+    """The names of the registered experiments a sweep can run: all of them."""
     from rehab_drake.diagrams.registry import Experiments
 
-    return [n for n, e in Experiments().items() if getattr(e, "metrics", None)]
+    return list(Experiments())

@@ -10,7 +10,7 @@ model, chosen by the sweep from the experiment's scenario (``sweep.PatientKind``
   (1996) (``rehab_drake.limbs.leg.anthropometry``);
 - ``FootPatient`` (the ankle experiments, a scenario with ``foot: FootParams``):
   ``Population.FootPatient(i)`` is the same person as ``Patient(i)`` (sex, stature, body
-  mass: the same draw, ``Population._Person``) with an ankle of its own; its ``Override()``
+  mass: the same draw, ``Population._person``) with an ankle of its own; its ``Override()``
   is the ``foot:`` section (``FootParams`` scales the foot and shank from stature and mass
   itself, Winter 2009);
 - ``ArmMassPatient`` (ets-marse-vdc, paper 002, a scenario with ``arm: ArmMassParams``):
@@ -341,7 +341,7 @@ class Population:
         check_in_range("human_period_spread", self.human_period_spread, 0.0, 0.2)
         check_in_range("human_phase_spread", self.human_phase_spread, 0.0, 1.0, "rad")
 
-    def _Person(self, index: int):
+    def _person(self, index: int):
         """Person ``index``'s (generator, sex, height m, mass kg): the first draws of the
         generator seeded (seed, index), which goes on to the leg's own draws."""
         index = check_int("index", index, 0)
@@ -354,7 +354,7 @@ class Population:
     def Patient(self, index: int) -> Patient:
         """Patient ``index`` (>= 0): drawn from the generator seeded (seed, index) alone."""
         index = check_int("index", index, 0)
-        rng, sex, height, mass = self._Person(index)
+        rng, sex, height, mass = self._person(index)
         tone = float(np.clip(np.exp(self.tone_spread * rng.standard_normal()), *self.tone_scale_range))
         impaired = bool(rng.random() < self.impaired_fraction)
         limit = float(rng.uniform(*self.knee_limit_range_deg))
@@ -382,7 +382,7 @@ class Population:
         mass) with the ankle drawn from the generator seeded (seed, index, FOOT_STREAM)
         alone (module docstring)."""
         index = check_int("index", index, 0)
-        _, sex, height, mass = self._Person(index)
+        _, sex, height, mass = self._person(index)
         rng = np.random.default_rng([self.seed, index, FOOT_STREAM])
         ranges = {m: round(float(rng.uniform(*TABLE1_ROM_DEG[m])), 3) for m in MOTIONS}
         k = self.foot_moment_clip_sd
@@ -416,7 +416,7 @@ class Population:
         from rehab_drake.limbs.arm_mass import SampleArmScales
 
         index = check_int("index", index, 0)
-        _, sex, height, mass = self._Person(index)
+        _, sex, height, mass = self._person(index)
         rng = np.random.default_rng([self.seed, index, ARM_MASS_STREAM])
         scale = float(SampleArmScales(int(rng.integers(0, 2**32)), 1, self.arm_mass_spread)[0])
         return ArmMassPatient(index=index, sex=sex, height=height, mass=mass, arm_scale=round(scale, 4))
@@ -435,7 +435,7 @@ class Population:
         from rehab_drake.diagrams.hman_path.trials import DrawTrialUser
 
         index = check_int("index", index, 0)
-        _, sex, height, mass = self._Person(index)
+        _, sex, height, mass = self._person(index)
         rng = np.random.default_rng([self.seed, index, HUMAN_ARM_STREAM])
         spreads = HmanTrialsParams(
             stiffness_spread=self.human_stiffness_spread,

@@ -75,10 +75,10 @@ def DesiredForceProfile_(T):
             phase_ticket = self.input_port_ticket(self._phase.get_index())
             wrench_ticket = self.input_port_ticket(self._wrench.get_index())
             self.DeclareVectorOutputPort(
-                "desired_wrench", 6, self._CalcDesired, prerequisites_of_calc={phase_ticket}
+                "desired_wrench", 6, self._calc_desired, prerequisites_of_calc={phase_ticket}
             )
             self.DeclareVectorOutputPort(
-                "force_error", 6, self._CalcError, prerequisites_of_calc={phase_ticket, wrench_ticket}
+                "force_error", 6, self._calc_error, prerequisites_of_calc={phase_ticket, wrench_ticket}
             )
 
         def _construct_copy(self, other, converter=None):
@@ -88,18 +88,18 @@ def DesiredForceProfile_(T):
         def model(self) -> ForceProfileModel:
             return self._model
 
-        def _Desired(self, context):
+        def _desired(self, context):
             x = self._phase.Eval(context)[0]
             value = x if isinstance(x, float) else x.value()
             if not math.isfinite(value):
                 raise RuntimeError(f"DesiredForceProfile: the phase input must be finite, got {value}")
             return self._model.Evaluate(x)
 
-        def _CalcDesired(self, context, output):
-            output.SetFromVector(self._Desired(context))
+        def _calc_desired(self, context, output):
+            output.SetFromVector(self._desired(context))
 
-        def _CalcError(self, context, output):
-            output.SetFromVector(self._Desired(context) - np.asarray(self._wrench.Eval(context)))
+        def _calc_error(self, context, output):
+            output.SetFromVector(self._desired(context) - np.asarray(self._wrench.Eval(context)))
 
     return Impl
 

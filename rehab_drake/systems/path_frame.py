@@ -179,23 +179,23 @@ class PathFrame(LeafSystem):
         pos, vel, tau, rate = (self.input_port_ticket(p.get_index()) for p in ports)
         self._frame = self.DeclareCacheEntry(
             "path frame [X_od, X', m, n, w]",
-            ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(9)), calc=self._CalcCache),
+            ValueProducer(allocate=lambda: AbstractValue.Make(np.zeros(9)), calc=self._calc_cache),
             prerequisites_of_calc={self.time_ticket(), tau},
         )
         frame = self._frame.ticket()
         self.DeclareVectorOutputPort(
             "rotation_and_errors",
             8,
-            lambda c, o: o.SetFromVector(self._RotationAndErrors(c)),
+            lambda c, o: o.SetFromVector(self._rotation_and_errors(c)),
             prerequisites_of_calc={self.time_ticket(), tau, rate, pos, vel},
         )
         for name, size, calc, needs in (
             ("desired_position", 2, lambda f, c: f[:2], {frame}),
-            ("desired_velocity", 2, lambda f, c: f[2:4] * self._Rate(c), {frame, rate}),
+            ("desired_velocity", 2, lambda f, c: f[2:4] * self._rate(c), {frame, rate}),
             ("rotation", 4, lambda f, c: f[4:8], {frame}),
-            ("task_error", 2, lambda f, c: self._Error(f, c), {frame, pos}),
-            ("task_error_rate", 2, self._ErrorRate, {frame, rate, pos, vel}),
-            ("contouring_error", 1, lambda f, c: self._Error(f, c)[1:], {frame, pos}),
+            ("task_error", 2, lambda f, c: self._error(f, c), {frame, pos}),
+            ("task_error_rate", 2, self._error_rate, {frame, rate, pos, vel}),
+            ("contouring_error", 1, lambda f, c: self._error(f, c)[1:], {frame, pos}),
         ):
             self.DeclareVectorOutputPort(
                 name,
@@ -219,14 +219,14 @@ class PathFrame(LeafSystem):
 
     def CalcFrame(self, path_time: float):
         """(X_od (2), X' = dX_od/dtau (2), R (2, 2), w) at a path time, held outside the span."""
-        f = self._FrameAt(path_time).copy()
+        f = self._frame_at(path_time).copy()
         return f[:2], f[2:4], f[4:8].reshape(2, 2), float(f[8])
 
     def CalcFrameVector(self, path_time: float) -> list:
         """CalcFrame's values as one list of floats [X_od (2), X' (2), m (2), n (2), w]."""
-        return self._FrameAt(path_time).tolist()
+        return self._frame_at(path_time).tolist()
 
-    def _FrameAt(self, tau: float) -> np.ndarray:
+    def _frame_at(self, tau: float) -> np.ndarray:
         """[X_od, X', m, n, w] at path time tau (9; a table row: do not change it)."""
         if self._table is not None:
             k = round(tau / self._sample_period)
@@ -242,7 +242,7 @@ class PathFrame(LeafSystem):
             d1, w = np.zeros(2), 0.0
         return np.concatenate([self._path.value(t)[:2, 0], d1, m, [-m[1], m[0], w]])
 
-    def _Read(self, port, context) -> list:
+    def _read(self, port, context) -> list:
         value = port.Eval(context).tolist()
         # one test on the sum, then each value only if it is not finite (or overflowed)
         if not math.isfinite(sum(value)) and not all(math.isfinite(v) for v in value):
@@ -251,35 +251,35 @@ class PathFrame(LeafSystem):
             )
         return value
 
-    def _CalcCache(self, context, value):
+    def _calc_cache(self, context, value):
         has_time = self._path_time.HasValue(context)
-        tau = float(self._Read(self._path_time, context)[0]) if has_time else context.get_time()
-        value.set_value(self._FrameAt(tau))
+        tau = float(self._read(self._path_time, context)[0]) if has_time else context.get_time()
+        value.set_value(self._frame_at(tau))
 
-    def _Rate(self, context) -> float:
+    def _rate(self, context) -> float:
         if not self._path_rate.HasValue(context):
             return 1.0
         if not self._path_time.HasValue(context):
             raise RuntimeError("PathFrame: path_rate is connected but path_time is not; connect both")
-        return float(self._Read(self._path_rate, context)[0])
+        return float(self._read(self._path_rate, context)[0])
 
     # the errors in scalar float arithmetic (the same operations as on numpy 2-vectors, a
     # fraction of the time: these run at the controller's rate)
-    def _Error(self, f, context) -> list:
-        x, y = self._Read(self._position, context)
+    def _error(self, f, context) -> list:
+        x, y = self._read(self._position, context)
         X_od0, X_od1, _, _, m0, m1, n0, n1, _ = f.tolist()
         e0, e1 = x - X_od0, y - X_od1
         return [m0 * e0 + m1 * e1, n0 * e0 + n1 * e1]
 
-    def _RotationAndErrors(self, context) -> list:
+    def _rotation_and_errors(self, context) -> list:
         """[R (4), e (2), de/dt (2)]: rotation, task_error and task_error_rate at once (the
         frame at tau, not through the cache entry: one call into Python)."""
         has_time = self._path_time.HasValue(context)
-        tau = float(self._Read(self._path_time, context)[0]) if has_time else context.get_time()
-        f = self._FrameAt(tau)
-        rate = self._Rate(context)
-        x, y = self._Read(self._position, context)
-        vx, vy = self._Read(self._velocity, context)
+        tau = float(self._read(self._path_time, context)[0]) if has_time else context.get_time()
+        f = self._frame_at(tau)
+        rate = self._rate(context)
+        x, y = self._read(self._position, context)
+        vx, vy = self._read(self._velocity, context)
         X_od0, X_od1, d0, d1, m0, m1, n0, n1, w = f.tolist()
         e0, e1 = x - X_od0, y - X_od1
         e_t, e_n = m0 * e0 + m1 * e1, n0 * e0 + n1 * e1
@@ -295,10 +295,10 @@ class PathFrame(LeafSystem):
             n0 * de0 + n1 * de1 - w * rate * e_t,
         ]
 
-    def _ErrorRate(self, f, context) -> list:
-        rate = self._Rate(context)
-        e_t, e_n = self._Error(f, context)
-        vx, vy = self._Read(self._velocity, context)
+    def _error_rate(self, f, context) -> list:
+        rate = self._rate(context)
+        e_t, e_n = self._error(f, context)
+        vx, vy = self._read(self._velocity, context)
         _, _, d0, d1, m0, m1, n0, n1, w = f.tolist()
         de0, de1 = vx - d0 * rate, vy - d1 * rate
         return [m0 * de0 + m1 * de1 + w * rate * e_n, n0 * de0 + n1 * de1 - w * rate * e_t]
@@ -306,7 +306,7 @@ class PathFrame(LeafSystem):
 
 def _FrameTable(path, span, h: float):
     """(k0, rows): PathFrame's [X_od, X', m, n, w] at the path times k h, k = k0, k0 + 1, ...,
-    inside ``span`` (the same formulas as ``PathFrame._FrameAt``, on the path's values and
+    inside ``span`` (the same formulas as ``PathFrame._frame_at``, on the path's values and
     derivatives there)."""
     k0, k1 = math.ceil(span[0] / h - 1e-9), math.floor(span[1] / h + 1e-9)
     k = np.arange(k0, k1 + 1)

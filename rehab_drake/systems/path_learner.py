@@ -337,9 +337,9 @@ class PathTrajectoryLearner(LeafSystem):
         self.DeclareStateOutputPort("tangential_offset", self._offset)
         self.DeclareStateOutputPort("tangential_offset_rate", self._rate)
         if self._frame is not None:
-            self._desired = self.DeclareDiscreteState(np.array(self._DesiredState(0.0, 0.0, 0.0)))
+            self._desired = self.DeclareDiscreteState(np.array(self._desired_state(0.0, 0.0, 0.0)))
             self._acceleration = self.DeclareDiscreteState(
-                np.array(self._DesiredAcceleration(0.0, 0.0, 0.0, 0.0))
+                np.array(self._desired_acceleration(0.0, 0.0, 0.0, 0.0))
             )
             self.DeclareStateOutputPort("desired_state", self._desired)
             self.DeclareStateOutputPort("desired_acceleration", self._acceleration)
@@ -365,7 +365,7 @@ class PathTrajectoryLearner(LeafSystem):
         return self._frame
 
     # -- the law ---------------------------------------------------------------------------
-    def _DesiredAcceleration(self, t: float, delta: float, rate: float, accel: float) -> list:
+    def _desired_acceleration(self, t: float, delta: float, rate: float, accel: float) -> list:
         """Xddot_d at t for the offset delta, its rate (the mean of the steps on either side of
         the sample) and its change per step."""
         path = self._frame.path
@@ -384,12 +384,12 @@ class PathTrajectoryLearner(LeafSystem):
             a1 + accel * m1 + c * n1 + delta * (w_dot * n1 - ww * m1),
         ]
 
-    def _DesiredState(self, t: float, delta: float, rate: float) -> list:
+    def _desired_state(self, t: float, delta: float, rate: float) -> list:
         X0, X1, d0, d1, m0, m1, n0, n1, w = self._frame.CalcFrameVector(t)
         dw = delta * w
         return [X0 + delta * m0, X1 + delta * m1, d0 + rate * m0 + dw * n0, d1 + rate * m1 + dw * n1]
 
-    def _Reference(self, discrete_state, internal, s: int, memory=None) -> float:
+    def _reference(self, discrete_state, internal, s: int, memory=None) -> float:
         """The offset the robot follows at sample s: the memory, or during a restoring cycle
         the blend from it to the best memory, joined at a wrap by the fade. ``memory``: the
         memory's values if the caller holds them (a view of ``discrete_state``'s)."""
@@ -407,13 +407,13 @@ class PathTrajectoryLearner(LeafSystem):
             value -= float(internal[_WRAP_STEP]) * (1.0 - _Smoothstep(a / self._fade))
         return value
 
-    def _JoinWrap(self, discrete_state, internal, s: int, value: float) -> None:
+    def _join_wrap(self, discrete_state, internal, s: int, value: float) -> None:
         """Starts the fade at sample s (a cycle's first, or the run's): the reference at s is
         ``value`` and joins the memory by the smoothstep over ``wrap_fade``."""
         internal[_WRAP_K], internal[_WRAP_STEP] = float(s), 0.0
-        internal[_WRAP_STEP] = self._Reference(discrete_state, internal, s) - value
+        internal[_WRAP_STEP] = self._reference(discrete_state, internal, s) - value
 
-    def _Outputs(self, discrete_state, internal, s: int, memory=None):
+    def _outputs(self, discrete_state, internal, s: int, memory=None):
         """Writes the outputs for sample s (offset, rate, desired state)."""
         offset = discrete_state.get_mutable_vector(self._offset)
         rate = discrete_state.get_mutable_vector(self._rate)
@@ -421,38 +421,38 @@ class PathTrajectoryLearner(LeafSystem):
         if self._fade > 0 and s % self._n == 0:
             # the reference goes on from the last sample at its last rate (no step, no kink)
             last = offset.GetAtIndex(0) + self._h * v_prev
-            self._JoinWrap(discrete_state, internal, s, last)
-        delta = self._Reference(discrete_state, internal, s, memory)
+            self._join_wrap(discrete_state, internal, s, last)
+        delta = self._reference(discrete_state, internal, s, memory)
         if self._fade > 0 and (s + 1) % self._n == 0:
             v = v_prev  # the next sample, a wrap, goes on at this rate
         else:
-            v = (self._Reference(discrete_state, internal, s + 1, memory) - delta) / self._h
+            v = (self._reference(discrete_state, internal, s + 1, memory) - delta) / self._h
         accel = (v - v_prev) / self._h
         offset.SetAtIndex(0, delta)
         rate.SetAtIndex(0, v)
         if self._frame is not None:
             t = s * self._h
-            discrete_state.set_value(self._desired, np.array(self._DesiredState(t, delta, v)))
+            discrete_state.set_value(self._desired, np.array(self._desired_state(t, delta, v)))
             discrete_state.set_value(
-                self._acceleration, np.array(self._DesiredAcceleration(t, delta, 0.5 * (v + v_prev), accel))
+                self._acceleration, np.array(self._desired_acceleration(t, delta, 0.5 * (v + v_prev), accel))
             )
         discrete_state.set_value(self._internal, internal)
 
-    def _Step(self, context) -> int:
+    def _step(self, context) -> int:
         return int(round(context.get_time() / self._h))
 
     def _initialize(self, context, discrete_state):
-        k0 = self._Step(context)
+        k0 = self._step(context)
         internal = discrete_state.get_vector(self._internal).value().copy()
         internal[_START_CYCLE] = k0 // self._n
         discrete_state.set_value(self._start, discrete_state.get_vector(self._memory).value())
         discrete_state.get_mutable_vector(self._offset).SetAtIndex(0, 0.0)
         discrete_state.get_mutable_vector(self._rate).SetAtIndex(0, 0.0)
         if self._fade > 0:  # from the path itself, at rest
-            self._JoinWrap(discrete_state, internal, k0, 0.0)
-        self._Outputs(discrete_state, internal, k0)
+            self._join_wrap(discrete_state, internal, k0, 0.0)
+        self._outputs(discrete_state, internal, k0)
 
-    def _ReadTangentialForce(self, context, k: int) -> float:
+    def _read_tangential_force(self, context, k: int) -> float:
         has_t, has_f = self._tangential.HasValue(context), self._force.HasValue(context)
         if has_t and has_f:
             raise RuntimeError(
@@ -476,7 +476,7 @@ class PathTrajectoryLearner(LeafSystem):
             )
         return float(m[0] * f[0] + m[1] * f[1])
 
-    def _EndCycle(self, discrete_state, internal, k: int, cycle: int):
+    def _end_cycle(self, discrete_state, internal, k: int, cycle: int):
         """A cycle boundary (i wrapped): the statistics, the divergence check, the restore."""
         p = self._params
         valid = internal[_VALID]
@@ -507,7 +507,7 @@ class PathTrajectoryLearner(LeafSystem):
                 if p.on_divergence == "restore":
                     internal[_RESTORE_K] = float(k)
                 internal[_STOP_OFFSET] = np.abs(discrete_state.get_vector(self._memory).value()).max()
-                _LOG.warning(self._StopMessage(internal))
+                _LOG.warning(self._stop_message(internal))
                 return
         memory = discrete_state.get_vector(self._memory).value()
         if p.lowpass_harmonics > 0:
@@ -519,14 +519,14 @@ class PathTrajectoryLearner(LeafSystem):
 
     def _update(self, context, discrete_state):
         p = self._params
-        k = self._Step(context)
+        k = self._step(context)
         internal = discrete_state.get_vector(self._internal).value().copy()
         cycle = k // self._n - int(internal[_START_CYCLE])
         if cycle > discrete_state.get_vector(self._cycle).GetAtIndex(0):
-            self._EndCycle(discrete_state, internal, k, cycle)
+            self._end_cycle(discrete_state, internal, k, cycle)
             if self._fade > 0:  # a memory filtered or restored: the sample followed now unchanged
-                self._JoinWrap(discrete_state, internal, k, discrete_state.get_vector(self._offset)[0])
-        error = self._ReadTangentialForce(context, k) - p.desired_force  # NaN: bad force or rotation
+                self._join_wrap(discrete_state, internal, k, discrete_state.get_vector(self._offset)[0])
+        error = self._read_tangential_force(context, k) - p.desired_force  # NaN: bad force or rotation
         # the memory's values, a view of discrete_state's (read and written in place: fewer
         # calls into the framework per step than one per value)
         memory = discrete_state.get_mutable_vector(self._memory).get_mutable_value()
@@ -540,15 +540,15 @@ class PathTrajectoryLearner(LeafSystem):
             if discrete_state.get_vector(self._learning).GetAtIndex(0) > 0:
                 # eq. 24's X_dt(t - T): the reference followed at this sample (the memory,
                 # but for the fade after a wrap: the tangential_offset output)
-                followed = self._Reference(discrete_state, internal, k, memory)
+                followed = self._reference(discrete_state, internal, k, memory)
                 raw = followed + self._gain * error  # s phi Delta f
                 new = min(max(raw, -p.max_offset), p.max_offset)
                 if new != raw:
                     internal[_CLIPS] += 1.0
                 memory[k % self._n] = new
-        self._Outputs(discrete_state, internal, k + 1, memory)
+        self._outputs(discrete_state, internal, k + 1, memory)
 
-    def _StopMessage(self, internal) -> str:
+    def _stop_message(self, internal) -> str:
         p = self._params
         rms = " -> ".join(f"{v:.3g}" for v in internal[_HISTORY:] if math.isfinite(v))
         sign = "as printed, sign_as_printed=True" if p.sign_as_printed else "physical, sign_as_printed=False"
@@ -614,7 +614,7 @@ class PathTrajectoryLearner(LeafSystem):
         """Why the learning stopped ("" while it learns)."""
         if self.IsLearning(context):
             return ""
-        return self._StopMessage(context.get_discrete_state(self._internal).get_value())
+        return self._stop_message(context.get_discrete_state(self._internal).get_value())
 
     def GetStopCount(self, context) -> int:
         """Divergence stops so far."""

@@ -14,15 +14,15 @@ from pydrake.systems.framework import LeafSystem
 from rehab_drake.common.validation import check_in_range, check_positive, check_time_step
 
 __all__ = [
-    "LINK_PARAMETER_NAMES",
     "JOINT_PARAMETER_NAMES",
-    "VdcParams",
-    "VdcChain",
-    "VirtualDecompositionController",
-    "TrueParameters",
+    "LINK_PARAMETER_NAMES",
     "ParametersFromSpatialInertia",
     "SpatialInertiaFromParameters",
     "StandardParameters",
+    "TrueParameters",
+    "VdcChain",
+    "VdcParams",
+    "VirtualDecompositionController",
 ]
 
 #: The 13 entries of theta_i (Appendix B, eqs. A.1-A.13), about and in the link's frame B_i.
@@ -673,7 +673,7 @@ class VirtualDecompositionController(LeafSystem):
         ctx = plant.CreateDefaultContext() if plant_context is None else plant_context
         nominal, nominal_a = TrueParameters(plant, ctx, model_instance, chain)
         self._nominal, self._nominal_a = nominal, nominal_a
-        lo_def, hi_def, lo_a_def, hi_a_def = self._DefaultBounds(nominal, nominal_a)
+        lo_def, hi_def, lo_a_def, hi_a_def = self._default_bounds(nominal, nominal_a)
         self._lo = self._matrix("lower", lower, lo_def, 13)
         self._hi = self._matrix("upper", upper, hi_def, 13)
         self._lo_a = self._matrix("joint_lower", joint_lower, lo_a_def, 4)
@@ -707,7 +707,7 @@ class VirtualDecompositionController(LeafSystem):
         self._ks_ang = self._ks[:, 3:].copy()
         self._hrho = self._h * self._rho
         self._hrho_a = self._h * self._rho_a
-        # Constants and buffers of _Compute.
+        # Constants and buffers of _compute.
         self._L = np.tril(np.ones((n, n)))
         self._LT = self._L.T.copy()
         self._Ls = np.tril(np.ones((n, n)), -1)
@@ -754,8 +754,8 @@ class VirtualDecompositionController(LeafSystem):
         self.DeclareStateOutputPort("parameters", self._theta)
         self.DeclareStateOutputPort("joint_parameters", self._theta_a)
         self.DeclareStateOutputPort("fault", self._fault)
-        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=self._h, offset_sec=0.0, update=self._Update)
-        self.DeclareForcedDiscreteUpdateEvent(self._Update)  # one step on demand (tests, timing)
+        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=self._h, offset_sec=0.0, update=self._update)
+        self.DeclareForcedDiscreteUpdateEvent(self._update)  # one step on demand (tests, timing)
         # Instance order <-> chain order.
         self._q_order = chain.q_order
         self._v_order = chain.v_order
@@ -768,7 +768,7 @@ class VirtualDecompositionController(LeafSystem):
 
     # ----------------------------------------------------------------------------------
     # Construction helpers.
-    def _DefaultBounds(self, nominal, nominal_a):
+    def _default_bounds(self, nominal, nominal_a):
         p = self._params
         f, lf = p.bound_fraction, min(p.bound_fraction, 0.99)
         m = nominal[:, :1]
@@ -871,12 +871,12 @@ class VirtualDecompositionController(LeafSystem):
         else:
             qo, vo = self._q_order, self._v_order
             q, v, q_d, v_d, qdd_d = x[:n][qo], x[n:][vo], x_d[:n][qo], x_d[n:][vo], qdd_d[vo]
-        tau, s, s_a = self._Compute(q, v, q_d, v_d, qdd_d, theta, theta_a)
+        tau, s, s_a = self._compute(q, v, q_d, v_d, qdd_d, theta, theta_a)
         if not self._identity_order:
             tau = tau[self._v_inverse]
         return tau, s, s_a
 
-    def _Compute(self, q, v, q_d, v_d, qdd_d, theta, theta_a):
+    def _compute(self, q, v, q_d, v_d, qdd_d, theta, theta_a):
         """Eqs. 1-20 in chain order (see the class docstring), in spatial vectors
         ([angular; linear]) about the base's origin, in the base's coordinates: every link at
         once in a few stacked products (about 40 numpy calls), buffers allocated once.
@@ -952,7 +952,7 @@ class VirtualDecompositionController(LeafSystem):
         np.multiply(self._ka, dvr, out=terms[:, 10])
         return terms.sum(axis=1), s, ya * dvr[:, None]
 
-    def _Update(self, context, discrete_state):
+    def _update(self, context, discrete_state):
         n = self._n
         x = self._state.Eval(context)
         x_d = self._desired_state.Eval(context)

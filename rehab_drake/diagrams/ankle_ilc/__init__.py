@@ -22,14 +22,14 @@ from rehab_drake.diagrams.ankle_ilc.diagram import (
     FitAnkleExerciseDmp,
     MakeAnkleIlcDiagram,
 )
+from rehab_drake.diagrams.ankle_ilc.faults import AnkleIlcFaultHooks
 from rehab_drake.diagrams.ankle_ilc.figures import WriteAnkleIlcFigures
 from rehab_drake.diagrams.ankle_ilc.metrics import (
     AnkleIlcMetrics,
-    AnkleIlcRunMetrics,
     FormatAnkleIlcSummary,
     MeasureAnkleIlc,
 )
-from rehab_drake.diagrams.ankle_ilc.run import AnkleIlcFaultHooks, RunAnkleIlc, RunAnkleIlcToFiles
+from rehab_drake.diagrams.ankle_ilc.run import RunAnkleIlc
 from rehab_drake.diagrams.ankle_ilc.scenario import (
     SCENARIO_FILE,
     VARIANTS,
@@ -54,16 +54,18 @@ __all__ = [
     "MakeAnkleIlcDiagram",
     "MeasureAnkleIlc",
     "RunAnkleIlc",
-    "RunAnkleIlcToFiles",
     "WriteAnkleIlcFigures",
 ]
 
 EXPERIMENT = Experiment(
     name="ankle-ilc",
-    summary="paper 001 on the 3-PRS: phase-stopping DMP, ILC offset memory, soft emergency stop",
+    title="paper 001 on the 3-PRS: phase-stopping DMP, ILC offset memory, soft emergency stop",
     scenario_file=SCENARIO_FILE,
     loader=LoadAnkleIlcScenario,
-    main=RunAnkleIlcToFiles,
-    metrics=AnkleIlcRunMetrics,
+    run=RunAnkleIlc,
+    measure=MeasureAnkleIlc,
+    write_figures=WriteAnkleIlcFigures,
+    summary=FormatAnkleIlcSummary,
+    folder="ankle_ilc",
     faults=AnkleIlcFaultHooks(),
 )

@@ -1,12 +1,19 @@
-"""The diagram of paper 001's framework (Fig. 6) on the 3-PRS with the patient's foot.
+"""The diagram of paper 001's framework (Fig. 6) on the 3-PRS with the patient's foot: the
+robot's station and the paper's controller joined by port name alone
+(``rehab_drake.diagrams.seam``).
 
-plant (robot + foot) -> ForceTorqueSensor [-> SensorFaultInjector] -> DesiredForceProfile
-    (e = F_d - F, eq. 13) -> force per degree of freedom (MatrixGain) -> IlcOffsetMemory
-    (eqs. 14, 17-19) -> Ankle3PrsWorkspaceCommand (inverse kinematics, clamped to the
-    workspace) -> SoftEmergencyStop (joint space) [-> SafetySupervisor] -> joint control at
-    100 Hz -> plant
-PhaseStoppingDmp (eqs. 9-12, 15) -> q_DMP and the phase; the ILC's excess over the
-threshold slows the phase (eq. 15), the emergency stop's nu holds it.
+    station:    plant (robot + foot) -> ForceTorqueSensor [-> SensorFaultInjector]
+                    -> ft_sensor.wrench
+                ankle_3prs.position, .velocity [-> SafetySupervisor -> safety.stopped]
+                    -> joint control at 100 Hz -> plant
+    controller: ft_sensor.wrench -> DesiredForceProfile (e = F_d - F, eq. 13) -> force per
+                    degree of freedom (MatrixGain) -> IlcOffsetMemory (eqs. 14, 17-19)
+                    -> Ankle3PrsWorkspaceCommand (inverse kinematics, clamped to the
+                    workspace) -> SoftEmergencyStop (joint space; its button pressed by
+                    paper 001's button or safety.stopped) -> ankle_3prs.position, .velocity
+                PhaseStoppingDmp (eqs. 9-12, 15) -> q_DMP and the phase; the ILC's excess
+                    over the threshold slows the phase (eq. 15), the emergency stop's nu
+                    holds it.
 
 The supervisor (``scenario.safety``, on by default) watches the sensor's (possibly faulty)
 wrench and the soft stop's joint command; its ``stopped`` presses the soft stop's button
@@ -26,13 +33,15 @@ from pydrake.systems.primitives import (
     Demultiplexer,
     MatrixGain,
     Multiplexer,
+    PassThrough,
     SymbolicVectorSystem,
     TrajectorySource,
-    VectorLogSink,
 )
 from pydrake.trajectories import PiecewisePolynomial
 
+from rehab_drake.common.simulation import AddLoggers
 from rehab_drake.diagrams.ankle_ilc.scenario import AnkleIlcScenario
+from rehab_drake.diagrams.seam import AddCommandInputs, ConnectByPortName, ExportCommanded, PortNames
 from rehab_drake.diagrams.stations import AddAnkle3PrsStation
 from rehab_drake.learning import fit_dmp
 from rehab_drake.models.ankle_3prs.exercises import RepetitionPoses
@@ -65,7 +74,8 @@ DOF_FROM_WRENCH = -np.array([[0, 0, 0, 0, 0, 1], [0, 1, 0, 0, 0, 0], [1, 0, 0, 0
 
 @dc.dataclass
 class AnkleIlcDiagram:
-    """What MakeAnkleIlcDiagram built: the diagram, its parts and its loggers (by name)."""
+    """What MakeAnkleIlcDiagram built: the diagram of the station and the controller joined
+    by port name, their parts and every logger (by name)."""
 
     diagram: object
     station: object
@@ -76,6 +86,13 @@ class AnkleIlcDiagram:
     loggers: dict
     supervisor: typing.Optional[SafetySupervisor] = None
     injector: typing.Optional[SensorFaultInjector] = None
+    station_diagram: object = None
+    controller_diagram: object = None
+
+
+#: The station's output of the supervisor's ``stopped`` (1 while a protective stop is
+#: latched): the controller's soft stop reads it as a press of paper 001's button.
+SAFETY_STOPPED = "safety.stopped"
 
 
 def ExercisePoses(scenario: AnkleIlcScenario, kinematics=None) -> np.ndarray:
@@ -106,6 +123,178 @@ def _ButtonSource(presses, end: float):
     return TrajectorySource(PiecewisePolynomial.ZeroOrderHold(times, np.array([values])))
 
 
+def MakeAnkleIlcStation(
+    scenario: AnkleIlcScenario,
+    meshcat=None,
+    emergency_button_time: typing.Optional[float] = None,
+    fault_logs: bool = False,
+):
+    """The 3-PRS station of paper 001's experiment (``rehab_drake.diagrams.seam``): the robot
+    and the scenario's foot (``AddAnkle3PrsStation``), the boot's force/torque sensor with
+    the scenario's faults, the SafetySupervisor (``scenario.safety``) between the command
+    and the joint control at 100 Hz, its scripted (latching) emergency button, and with
+    ``meshcat`` the scene and the supervisor's light.
+
+    Inputs ``ankle_3prs.position`` and ``.velocity`` (the joint command q1, q6, q8);
+    outputs ``ft_sensor.wrench`` (faults and all), ``ankle_3prs.position_commanded``,
+    ``ankle_3prs.state_estimated`` and, with the supervisor, ``safety.status`` and
+    ``safety.stopped``. Logs ``plant_state``, with the supervisor ``safety`` and
+    ``safe_command``, with faults ``sensed_wrench``, with ``fault_logs`` ``wrench`` and
+    ``contact_wrench`` (see ``MakeAnkleIlcDiagram``). Returns (diagram, parts, supervisor or
+    None, injector or None, loggers, names)."""
+    b = DiagramBuilder()
+    names = PortNames("ankle_3prs")
+    station = AddAnkle3PrsStation(b, scenario.plant_config, scenario.foot, sensor_params=scenario.sensor)
+    position, velocity = AddCommandInputs(b, names, len(station.plant.GetJointActuatorIndices(station.robot)))
+    # the sensor's reading as its consumers get it: with the scenario's faults, if any
+    wrench = AddSensorFaults(
+        b, station.ports["wrench"], scenario.faults, scenario.sensor.time_step, scenario.random_seed
+    )
+    injector = b.GetSubsystemByName("sensor_faults") if scenario.faults else None
+    supervisor = None
+    if scenario.safety.enabled:
+        rest = np.zeros(3)  # the soft stop's rest pose heave 0.3 m, roll = pitch = 0, in joint space
+        supervisor = _AddSupervisor(
+            b, scenario, station, wrench, position, velocity, rest, emergency_button_time
+        )
+        split = b.AddNamedSystem("safe_command_split", Demultiplexer([3, 3]))
+        b.Connect(supervisor.GetOutputPort("safe_command"), split.get_input_port())
+        position, velocity = split.get_output_port(0), split.get_output_port(1)
+        b.ExportOutput(supervisor.GetOutputPort("status"), names.status)
+        b.ExportOutput(supervisor.GetOutputPort("stopped"), SAFETY_STOPPED)
+    AddAnkle3PrsJointControl(b, station, position, velocity, scenario.joint_control)
+    b.ExportOutput(wrench, names.wrench)
+    ExportCommanded(b, names, position, velocity)
+    b.ExportOutput(station.plant.get_state_output_port(station.robot), names.state_estimated)
+    ports = {"plant_state": station.ports["state"]}
+    if supervisor is not None:
+        ports["safety"] = supervisor.GetOutputPort("status")
+        ports["safe_command"] = supervisor.GetOutputPort("safe_command")
+    if fault_logs:
+        ports["wrench"] = station.ports["wrench"]
+        contact = AddForceTorqueSensor(
+            b,
+            station.plant,
+            station.plant.GetJointByName(SENSOR_WELD, station.robot),
+            dc.replace(scenario.sensor, cutoff_hz=None),
+            "contact_sensor",
+        )
+        ports["contact_wrench"] = contact.GetOutputPort("wrench")
+    if scenario.faults:
+        ports["sensed_wrench"] = wrench
+    loggers = AddLoggers(b, ports, scenario.dmp.time_step)
+    if meshcat is not None:
+        from rehab_drake.common.visualization import ApplyVisualization
+
+        ApplyVisualization(
+            b, meshcat, scenario.visualization, station.plant, station.scene_graph, station.drawings
+        )
+        if supervisor is not None:
+            AddSafetyStatusDisplay(
+                b,
+                meshcat,
+                supervisor,
+                _LightPosition(station),
+                scenario.visualization.publish_period,
+                radius=0.025,
+            )
+        station.FrameCamera(meshcat)
+    diagram = b.Build()
+    diagram.set_name("station")
+    return diagram, station, supervisor, injector, loggers, names
+
+
+def MakeAnkleIlcController(
+    scenario: AnkleIlcScenario, dmp_model, profile, names: PortNames, supervised: bool
+):
+    """Paper 001's framework (Fig. 6) as the controller: the force per degree of freedom
+    of the sensed wrench, its error against the desired profile (eq. 13) -> IlcOffsetMemory
+    (eqs. 14, 17-19) -> Ankle3PrsWorkspaceCommand -> SoftEmergencyStop (paper 001's button,
+    ``scenario.button_presses``, and, when ``supervised``, the station's ``safety.stopped``)
+    -> the joint command; PhaseStoppingDmp (eqs. 9-12, 15) -> q_DMP and the phase.
+
+    Input ``<sensor>.wrench`` (and ``safety.stopped`` when ``supervised``); outputs
+    ``<robot>.position`` and ``<robot>.velocity``. Logs the memory's and the DMP's signals
+    (see ``MakeAnkleIlcDiagram``). Returns (diagram, dmp, ilc, command, estop, loggers)."""
+    kin = Ankle3PrsKinematics()
+    b = DiagramBuilder()
+    dmp = b.AddNamedSystem("dmp", PhaseStoppingDmp(dmp_model, scenario.dmp))
+    force = b.AddNamedSystem("force_per_dof", MatrixGain(DOF_FROM_WRENCH))
+    ilc = b.AddNamedSystem("ilc", IlcOffsetMemory(scenario.ilc, initial_position=kin.home_pose))
+    command = b.AddNamedSystem("workspace_command", Ankle3PrsWorkspaceCommand(kin))
+    rest = np.zeros(3)  # the rest pose heave 0.3 m, roll = pitch = 0, in joint space
+    estop = b.AddNamedSystem("emergency_stop", SoftEmergencyStop(rest, scenario.estop, np.zeros(3)))
+    button = b.AddNamedSystem("button", _ButtonSource(scenario.button_presses, scenario.duration))
+    wrench = b.AddNamedSystem("wrench", PassThrough(6))
+    b.ExportInput(wrench.get_input_port(), names.wrench)
+    wrench = wrench.get_output_port()
+    b.Connect(wrench, force.get_input_port())
+    if profile is None:  # F_d = 0: e_q = -F, a C++ gain on the wrench, no Python system
+        to_dof = b.AddNamedSystem("force_error_per_dof", MatrixGain(-DOF_FROM_WRENCH))
+        b.Connect(wrench, to_dof.get_input_port())
+    else:
+        desired = b.AddNamedSystem("desired_force_profile", DesiredForceProfile(profile))
+        to_dof = b.AddNamedSystem("force_error_per_dof", MatrixGain(DOF_FROM_WRENCH))
+        b.Connect(dmp.GetOutputPort("phase"), desired.GetInputPort("phase"))
+        b.Connect(wrench, desired.GetInputPort("wrench"))
+        b.Connect(desired.GetOutputPort("force_error"), to_dof.get_input_port())
+    b.Connect(dmp.GetOutputPort("phase"), ilc.GetInputPort("phase"))
+    b.Connect(dmp.GetOutputPort("position"), ilc.GetInputPort("reference_position"))
+    b.Connect(to_dof.get_output_port(), ilc.GetInputPort("force_error"))
+    b.Connect(ilc.GetOutputPort("error_norm"), dmp.GetInputPort("error_norm"))
+    b.Connect(ilc.GetOutputPort("commanded_position"), command.GetInputPort("pose"))
+    b.Connect(command.GetOutputPort("position"), estop.GetInputPort("exercise_position"))
+    if supervised:
+        # the protective stop presses paper 001's button too: button + stopped (+ 0 while
+        # running, the same numbers)
+        pressed = b.AddNamedSystem("button_or_protective_stop", Adder(2, 1))
+        b.Connect(button.get_output_port(), pressed.get_input_port(0))
+        b.ExportInput(pressed.get_input_port(1), SAFETY_STOPPED)
+        b.Connect(pressed.get_output_port(), estop.GetInputPort("button"))
+    else:
+        b.Connect(button.get_output_port(), estop.GetInputPort("button"))
+    # the exercise waits settle_time at home (the sensor is tared meanwhile), then the
+    # emergency stop's nu holds it while the button is pressed
+    start = b.AddNamedSystem(
+        "exercise_start",
+        TrajectorySource(
+            PiecewisePolynomial.ZeroOrderHold(
+                [0.0, scenario.settle_time, scenario.settle_time + 1.0], np.array([[0.0, 1.0, 1.0]])
+            )
+        ),
+    )
+    # nu = nu_estop * start: the emergency stop's nu once the exercise has started, 0 before
+    u = [Variable("nu_estop"), Variable("start")]
+    gate = b.AddNamedSystem("exercise_nu", SymbolicVectorSystem(input=u, output=[u[0] * u[1]]))
+    both = b.AddNamedSystem("exercise_nu_inputs", Multiplexer([1, 1]))
+    b.Connect(estop.GetOutputPort("relative_velocity"), both.get_input_port(0))
+    b.Connect(start.get_output_port(), both.get_input_port(1))
+    b.Connect(both.get_output_port(), gate.get_input_port())
+    b.Connect(gate.get_output_port(), dmp.GetInputPort("relative_velocity"))
+    b.Connect(gate.get_output_port(), ilc.GetInputPort("relative_velocity"))
+    b.ExportOutput(estop.GetOutputPort("position"), names.position)
+    b.ExportOutput(estop.GetOutputPort("velocity"), names.velocity)
+    ports = {
+        "phase": dmp.GetOutputPort("phase"),
+        "q_dmp": dmp.GetOutputPort("position"),
+        "q_c": ilc.GetOutputPort("commanded_position"),
+        "offset": ilc.GetOutputPort("offset"),
+        "error_norm": ilc.GetOutputPort("error_norm"),
+        "repetition": ilc.GetOutputPort("repetition"),
+        "force": force.get_output_port(),
+        "force_error": to_dof.get_output_port(),
+        "pose_command": command.GetOutputPort("commanded_pose"),
+        "joint_command": estop.GetOutputPort("position"),
+        "estop_mode": estop.GetOutputPort("mode"),
+        "button": button.get_output_port(),
+        "nu": gate.get_output_port(),
+    }
+    loggers = AddLoggers(b, ports, scenario.dmp.time_step)
+    diagram = b.Build()
+    diagram.set_name("controller")
+    return diagram, dmp, ilc, command, estop, loggers
+
+
 def MakeAnkleIlcDiagram(
     scenario: AnkleIlcScenario,
     dmp_model=None,
@@ -114,7 +303,9 @@ def MakeAnkleIlcDiagram(
     emergency_button_time: typing.Optional[float] = None,
     fault_logs: bool = False,
 ) -> AnkleIlcDiagram:
-    """Builds the diagram of paper 001's Fig. 6 for ``scenario`` (copied, never changed).
+    """Builds the diagram of paper 001's Fig. 6 for ``scenario`` (copied, never changed): the
+    station (``MakeAnkleIlcStation``) and the controller (``MakeAnkleIlcController``) joined
+    by port name alone (``ConnectByPortName``).
 
     Args:
         scenario: the experiment.
@@ -139,12 +330,13 @@ def MakeAnkleIlcDiagram(
     soft stop's while no stop is latched), with faults ``sensed_wrench`` (the reading as
     its consumers got it).
 
-    The supervisor (``scenario.safety.enabled``) is the last system before the joint
-    control, so its guarantee (a finite command within the joints' stroke less
+    The supervisor (``scenario.safety.enabled``, the station's) is the last system before
+    the joint control, so its guarantee (a finite command within the joints' stroke less
     ``workspace_margin``, moving at most ``rate_limit``) holds for exactly what the plant
     gets, whatever the systems before it send. On a stop it brings the command along a
     quintic over ``rest_time`` to the soft stop's rest pose in joint space (q = 0), and its
-    ``stopped`` is added to paper 001's button at the soft stop (pressed at >= 0.5): the soft
+    ``stopped`` (the station's ``safety.stopped``) is added to paper 001's button at the
+    controller's soft stop (pressed at >= 0.5): the soft
     stop's nu goes to 0, which holds the DMP's phase and suspends the memory's learning (its
     ``relative_velocity``), and the soft stop's own command travels to the same rest pose.
     The choice: the soft stop alone cannot be the protective stop, since it sits before
@@ -163,126 +355,29 @@ def MakeAnkleIlcDiagram(
     if emergency_button_time is not None and not scenario.safety.enabled:
         raise ValueError("emergency_button_time needs the supervisor (safety.enabled)")
     dmp_model = FitAnkleExerciseDmp(scenario) if dmp_model is None else dmp_model
-    kin = Ankle3PrsKinematics()
+    station, parts, supervisor, injector, station_loggers, names = MakeAnkleIlcStation(
+        scenario, meshcat, emergency_button_time, fault_logs
+    )
+    controller, dmp, ilc, command, estop, loggers = MakeAnkleIlcController(
+        scenario, dmp_model, profile, names, supervised=supervisor is not None
+    )
     b = DiagramBuilder()
-    station = AddAnkle3PrsStation(b, scenario.plant_config, scenario.foot, sensor_params=scenario.sensor)
-    dmp = b.AddNamedSystem("dmp", PhaseStoppingDmp(dmp_model, scenario.dmp))
-    force = b.AddNamedSystem("force_per_dof", MatrixGain(DOF_FROM_WRENCH))
-    ilc = b.AddNamedSystem("ilc", IlcOffsetMemory(scenario.ilc, initial_position=kin.home_pose))
-    command = b.AddNamedSystem("workspace_command", Ankle3PrsWorkspaceCommand(kin))
-    rest = np.zeros(3)  # the rest pose heave 0.3 m, roll = pitch = 0, in joint space
-    estop = b.AddNamedSystem("emergency_stop", SoftEmergencyStop(rest, scenario.estop, np.zeros(3)))
-    button = b.AddNamedSystem("button", _ButtonSource(scenario.button_presses, scenario.duration))
-    # the sensor's reading as its consumers get it: with the scenario's faults, if any
-    wrench = AddSensorFaults(
-        b, station.ports["wrench"], scenario.faults, scenario.sensor.time_step, scenario.random_seed
+    b.AddSystem(station)
+    b.AddSystem(controller)
+    ConnectByPortName(b, station, controller)
+    return AnkleIlcDiagram(
+        b.Build(),
+        parts,
+        dmp,
+        ilc,
+        command,
+        estop,
+        {**loggers, **station_loggers},
+        supervisor,
+        injector,
+        station,
+        controller,
     )
-    injector = b.GetSubsystemByName("sensor_faults") if scenario.faults else None
-    b.Connect(wrench, force.get_input_port())
-    if profile is None:  # F_d = 0: e_q = -F, a C++ gain on the wrench, no Python system
-        to_dof = b.AddNamedSystem("force_error_per_dof", MatrixGain(-DOF_FROM_WRENCH))
-        b.Connect(wrench, to_dof.get_input_port())
-    else:
-        desired = b.AddNamedSystem("desired_force_profile", DesiredForceProfile(profile))
-        to_dof = b.AddNamedSystem("force_error_per_dof", MatrixGain(DOF_FROM_WRENCH))
-        b.Connect(dmp.GetOutputPort("phase"), desired.GetInputPort("phase"))
-        b.Connect(wrench, desired.GetInputPort("wrench"))
-        b.Connect(desired.GetOutputPort("force_error"), to_dof.get_input_port())
-    b.Connect(dmp.GetOutputPort("phase"), ilc.GetInputPort("phase"))
-    b.Connect(dmp.GetOutputPort("position"), ilc.GetInputPort("reference_position"))
-    b.Connect(to_dof.get_output_port(), ilc.GetInputPort("force_error"))
-    b.Connect(ilc.GetOutputPort("error_norm"), dmp.GetInputPort("error_norm"))
-    b.Connect(ilc.GetOutputPort("commanded_position"), command.GetInputPort("pose"))
-    b.Connect(command.GetOutputPort("position"), estop.GetInputPort("exercise_position"))
-    position, velocity = estop.GetOutputPort("position"), estop.GetOutputPort("velocity")
-    supervisor = None
-    if scenario.safety.enabled:
-        supervisor = _AddSupervisor(
-            b, scenario, station, wrench, position, velocity, rest, emergency_button_time
-        )
-        # the protective stop presses paper 001's button too: button + stopped (+ 0 while
-        # running, the same numbers)
-        pressed = b.AddNamedSystem("button_or_protective_stop", Adder(2, 1))
-        b.Connect(button.get_output_port(), pressed.get_input_port(0))
-        b.Connect(supervisor.GetOutputPort("stopped"), pressed.get_input_port(1))
-        b.Connect(pressed.get_output_port(), estop.GetInputPort("button"))
-        split = b.AddNamedSystem("safe_command_split", Demultiplexer([3, 3]))
-        b.Connect(supervisor.GetOutputPort("safe_command"), split.get_input_port())
-        position, velocity = split.get_output_port(0), split.get_output_port(1)
-    else:
-        b.Connect(button.get_output_port(), estop.GetInputPort("button"))
-    # the exercise waits settle_time at home (the sensor is tared meanwhile), then the
-    # emergency stop's nu holds it while the button is pressed
-    start = b.AddNamedSystem(
-        "exercise_start",
-        TrajectorySource(
-            PiecewisePolynomial.ZeroOrderHold(
-                [0.0, scenario.settle_time, scenario.settle_time + 1.0], np.array([[0.0, 1.0, 1.0]])
-            )
-        ),
-    )
-    # nu = nu_estop * start: the emergency stop's nu once the exercise has started, 0 before
-    u = [Variable("nu_estop"), Variable("start")]
-    gate = b.AddNamedSystem("exercise_nu", SymbolicVectorSystem(input=u, output=[u[0] * u[1]]))
-    both = b.AddNamedSystem("exercise_nu_inputs", Multiplexer([1, 1]))
-    b.Connect(estop.GetOutputPort("relative_velocity"), both.get_input_port(0))
-    b.Connect(start.get_output_port(), both.get_input_port(1))
-    b.Connect(both.get_output_port(), gate.get_input_port())
-    b.Connect(gate.get_output_port(), dmp.GetInputPort("relative_velocity"))
-    b.Connect(gate.get_output_port(), ilc.GetInputPort("relative_velocity"))
-    AddAnkle3PrsJointControl(b, station, position, velocity, scenario.joint_control)
-    ports = {
-        "phase": dmp.GetOutputPort("phase"),
-        "q_dmp": dmp.GetOutputPort("position"),
-        "q_c": ilc.GetOutputPort("commanded_position"),
-        "offset": ilc.GetOutputPort("offset"),
-        "error_norm": ilc.GetOutputPort("error_norm"),
-        "repetition": ilc.GetOutputPort("repetition"),
-        "force": force.get_output_port(),
-        "force_error": to_dof.get_output_port(),
-        "pose_command": command.GetOutputPort("commanded_pose"),
-        "joint_command": estop.GetOutputPort("position"),
-        "estop_mode": estop.GetOutputPort("mode"),
-        "button": button.get_output_port(),
-        "nu": gate.get_output_port(),
-        "plant_state": station.ports["state"],
-    }
-    if supervisor is not None:
-        ports["safety"] = supervisor.GetOutputPort("status")
-        ports["safe_command"] = supervisor.GetOutputPort("safe_command")
-    if fault_logs:
-        ports["wrench"] = station.ports["wrench"]
-        contact = AddForceTorqueSensor(
-            b,
-            station.plant,
-            station.plant.GetJointByName(SENSOR_WELD, station.robot),
-            dc.replace(scenario.sensor, cutoff_hz=None),
-            "contact_sensor",
-        )
-        ports["contact_wrench"] = contact.GetOutputPort("wrench")
-    if scenario.faults:
-        ports["sensed_wrench"] = wrench
-    loggers = {}
-    for name, port in ports.items():
-        loggers[name] = b.AddNamedSystem(f"log_{name}", VectorLogSink(port.size(), scenario.dmp.time_step))
-        b.Connect(port, loggers[name].get_input_port())
-    if meshcat is not None:
-        from rehab_drake.common.visualization import ApplyVisualization
-
-        ApplyVisualization(
-            b, meshcat, scenario.visualization, station.plant, station.scene_graph, station.drawings
-        )
-        if supervisor is not None:
-            AddSafetyStatusDisplay(
-                b,
-                meshcat,
-                supervisor,
-                _LightPosition(station),
-                scenario.visualization.publish_period,
-                radius=0.025,
-            )
-        station.FrameCamera(meshcat)
-    return AnkleIlcDiagram(b.Build(), station, dmp, ilc, command, estop, loggers, supervisor, injector)
 
 
 def AnkleCommandLimits(scenario: AnkleIlcScenario, station):

@@ -121,8 +121,10 @@ def TrackingFigure(r: Results, m: AnkleIlcMetrics, path) -> Path:
     return Path(path)
 
 
-def WriteAnkleIlcFigures(r: Results, scenario: AnkleIlcScenario, m: AnkleIlcMetrics, out) -> list:
-    """Writes the run's figures under ``out``; returns their paths."""
+def WriteAnkleIlcFigures(r: Results, m: AnkleIlcMetrics, out) -> list:
+    """Writes the run's figures under ``out`` (the experiment's ``write_figures``; the
+    scenario is the metrics'); returns their paths."""
+    scenario = m.scenario
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     files = [AdaptationFigure(r, scenario, out / "ankle_ilc_adaptation.png")]

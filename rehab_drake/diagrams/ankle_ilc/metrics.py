@@ -7,22 +7,23 @@ import numpy as np
 
 from rehab_drake.common.results import Results
 from rehab_drake.diagrams.ankle_ilc.scenario import AnkleIlcScenario
-from rehab_drake.diagrams.faults import FirstProtectiveStop, MeasuredTrial
+from rehab_drake.diagrams.registry import ExperimentMetrics
 from rehab_drake.systems import CalcJointTrackingStatistics, JointTrackingStatistics
 
 DOF = ("z", "beta", "gamma")
 UNITS = ("N", "N m", "N m")
 
 
-@dc.dataclass
-class AnkleIlcMetrics:
+@dc.dataclass(frozen=True)
+class AnkleIlcMetrics(ExperimentMetrics):
     """Per repetition r (arrays of length R): ``duration`` s, ``peak_force`` (R, 3) the
     largest |F| per degree of freedom, ``passed`` whether |e_q| passed a threshold,
     ``peak_offset`` (R, 3) the largest |phi|, ``peak_error_norm`` the largest phase-stopping
     epsilon; ``first_under`` the first repetition wholly under every threshold (None if
     none); ``tracking`` Table 2's statistics of the joints against their command;
     ``max_command_jerk`` (m/s^3) of the joint command over the run (third differences);
-    ``thresholds`` the memory's. The loop-closure gap is the benchmark's to report."""
+    ``thresholds`` the memory's; ``results`` and ``scenario`` the run's (ExperimentMetrics).
+    The loop-closure gap is the benchmark's to report."""
 
     duration: np.ndarray
     peak_force: np.ndarray
@@ -33,6 +34,23 @@ class AnkleIlcMetrics:
     tracking: JointTrackingStatistics
     max_command_jerk: float
     thresholds: tuple
+
+    def scalars(self) -> dict:
+        """What a sweep tabulates: the repetitions, those passed, the first wholly under the
+        thresholds (-1 if none), the last repetition's peak force per degree of freedom
+        (``last_peak_force_<k>``), the command's jerk and the supervisor's protective stops
+        (0 or 1: a stop ends the session)."""
+        peak = np.atleast_2d(np.asarray(self.peak_force, float))
+        out = dict(
+            repetitions=int(len(self.duration)),
+            passed=int(np.sum(self.passed)),
+            first_under=-1 if self.first_under is None else int(self.first_under),
+            max_command_jerk=float(self.max_command_jerk),
+            safety_stops=int(self.results.meta["safety_stops"]),
+        )
+        for k in range(peak.shape[1]):
+            out[f"last_peak_force_{k}"] = float(peak[-1, k])
+        return out
 
 
 def RepetitionRows(r: Results) -> list:
@@ -47,6 +65,8 @@ def RepetitionRows(r: Results) -> list:
 
 
 def MeasureAnkleIlc(r: Results, scenario: AnkleIlcScenario) -> AnkleIlcMetrics:
+    """The metrics of a ``RunAnkleIlc`` results object of ``scenario`` (its thresholds and
+    settle time)."""
     rows = RepetitionRows(r)
     moving = r["nu"][:, 0] > 0
     t = r["time"]
@@ -70,10 +90,15 @@ def MeasureAnkleIlc(r: Results, scenario: AnkleIlcScenario) -> AnkleIlcMetrics:
         tracking=CalcJointTrackingStatistics(r["joint_command"][after], r["joints"][after]),
         max_command_jerk=float(jerk),
         thresholds=tuple(th),
+        results=r,
+        scenario=scenario,
     )
 
 
-def FormatAnkleIlcSummary(r: Results, m: AnkleIlcMetrics, files=()) -> str:
+def FormatAnkleIlcSummary(m: AnkleIlcMetrics) -> str:
+    """The one-screen summary of a run (the experiment's ``summary``): the repetitions'
+    table, the thresholds, Table 2's tracking, the safety counts and the protective stop."""
+    r = m.results
     lines = [
         f"ankle ILC on the 3-PRS: {len(m.duration)} repetitions, {r.meta['simulated_s']:.1f} s simulated "
         f"in {r.meta['wall_s']:.1f} s ({r.meta['realtime_factor']:.1f}x real time)"
@@ -106,7 +131,6 @@ def FormatAnkleIlcSummary(r: Results, m: AnkleIlcMetrics, files=()) -> str:
         f"{m.max_command_jerk:.3g} m/s^3"
     )
     lines.append(ProtectiveStopLine(r))
-    lines += [f"wrote {f}" for f in files]
     return "\n".join(lines)
 
 
@@ -126,31 +150,6 @@ def ProtectiveStopLine(r: Results) -> str:
     )
 
 
-def AnkleIlcRunMetrics(scenario, results_path=None) -> dict:
-    """``Experiment.metrics`` for sweeps: runs ``scenario`` headless (no files) and returns
-    the repetitions, those passed, the first wholly under the thresholds (-1 if none), the
-    last repetition's peak force per degree of freedom, the command's jerk and the
-    supervisor's protective stops (0 or 1: a stop ends the session). With ``results_path``
-    the run's Results are saved there too (``Results.save``: atomic)."""
-    from rehab_drake.diagrams.ankle_ilc.run import RunAnkleIlc
-
-    r = RunAnkleIlc(scenario)
-    if results_path is not None:
-        r.save(results_path)
-    m = MeasureAnkleIlc(r, scenario)
-    peak = np.atleast_2d(np.asarray(m.peak_force, float))
-    out = dict(
-        repetitions=int(len(m.duration)),
-        passed=int(np.sum(m.passed)),
-        first_under=-1 if m.first_under is None else int(m.first_under),
-        max_command_jerk=float(m.max_command_jerk),
-        safety_stops=int(r.meta["safety_stops"]),
-    )
-    for k in range(peak.shape[1]):
-        out[f"last_peak_force_{k}"] = float(peak[-1, k])
-    return out
-
-
 # -- the fault matrix (rehab_drake.diagrams.faults) ---------------------------------------------
 def AnkleForceOnLimb(wrench) -> np.ndarray:
     """|[f_x, f_y, f_z]| of the sensor's (tared) wrenches, N: the force the supervisor
@@ -168,37 +167,3 @@ def PhaseStops(r) -> list:
     edges = np.diff(np.concatenate([[0], on.astype(int), [0]]))
     starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
     return [(float(t[a]), float(t[min(b, len(t) - 1)])) for a, b in zip(starts, ends, strict=True)]
-
-
-def MeasureAnkleIlcFaultTrial(r) -> dict:
-    """The fault matrix's measures of a ``RunAnkleIlcFaultTrial`` results object (see
-    ``FaultHooks.measure``): commands sent to the plant (the supervisor's ``safe_command``,
-    position and velocity, or the soft stop's ``joint_command`` without it) that are
-    non-finite or outside the command limits; samples of the true force over the region's
-    limit, the true force being the unfiltered tared reading before the injected fault
-    (``contact_wrench``; ``wrench``, the filtered one the control reads, where it is
-    missing), which the 1 Hz filter's lag would understate, from the end of the sensor's
-    tare on (before it the reading holds the foot's weight resting in the boot, about
-    40 N, not a force the robot exerts); the first protective stop; and
-    as the experiment's own safe reaction (``reversals``) the phase stops of eq. 15."""
-    if "safe_command" in r:
-        sent, rate = r.safe_command[:, :3], r.safe_command[:, 3:]
-    else:
-        sent, rate = r.joint_command, np.zeros_like(r.joint_command)
-    lower, upper = r.command_lower, r.command_upper
-    ok = (
-        np.all(np.isfinite(sent), axis=1)
-        & np.all(np.isfinite(rate), axis=1)
-        & np.all(sent >= lower, axis=1)
-        & np.all(sent <= upper, axis=1)
-    )
-    force = AnkleForceOnLimb(r.contact_wrench if "contact_wrench" in r else r.wrench)
-    force = force[np.asarray(r.time) >= float(r.meta.get("tare_end_s", 0.0)) - 1e-9]
-    return MeasuredTrial(
-        ok,
-        force,
-        float(r.meta["force_limit_N"]),
-        FirstProtectiveStop(r),
-        [a for a, _ in PhaseStops(r)],
-        len(r.time),
-    )

@@ -1,11 +1,8 @@
-"""Runs paper 001's framework on the 3-PRS with the patient's foot (``RunAnkleIlc``), the
-command line's run to files (``RunAnkleIlcToFiles``) and the fault matrix's hooks
-(``AnkleIlcFaultHooks``)."""
+"""Runs paper 001's framework on the 3-PRS with the patient's foot (``RunAnkleIlc``, the
+experiment's ``run``)."""
 
-import dataclasses as dc
 import time
 import typing
-from pathlib import Path
 
 import numpy as np
 from pydrake.common import RandomGenerator
@@ -15,12 +12,10 @@ from rehab_drake.common.progress import Progress
 from rehab_drake.common.results import Results
 from rehab_drake.diagrams.ankle_ilc.diagram import (
     AnkleCommandLimits,
-    FitAnkleExerciseDmp,
     MakeAnkleIlcDiagram,
 )
 from rehab_drake.diagrams.ankle_ilc.scenario import AnkleIlcScenario, LoadAnkleIlcScenario
 from rehab_drake.models.ankle_3prs.kinematics import PRISMATIC_JOINTS, PlatformPoseFromPlant
-from rehab_drake.systems.fault_injection import FaultRow
 from rehab_drake.systems.safety_supervisor import StopReason
 
 #: s the run goes on after the ramp to rest of a protective stop (``safety.rest_time``)
@@ -30,6 +25,7 @@ STOP_TAIL = 0.5
 
 def RunAnkleIlc(
     scenario: AnkleIlcScenario = None,
+    *,
     meshcat=None,
     progress: bool = False,
     dmp_model=None,
@@ -167,120 +163,3 @@ def _CollectResults(built, root, scenario: AnkleIlcScenario, finished: bool, wal
             r.meta["protective_stop"] = StopReason(int(r["safety"][stopped[0], 1])).label
             r.meta["stop_time_s"] = float(r["time"][stopped[0]])
     return r
-
-
-def RunAnkleIlcToFiles(scenario: AnkleIlcScenario, out, record: bool = True, progress: bool = False) -> str:
-    """What ``rehab-drake simulate ankle-ilc`` does: runs the scenario and writes
-    ``out/ankle_ilc/``: ``results.npz``, the figures and, when ``record``, the meshcat
-    recording. Returns the one-screen summary."""
-    from rehab_drake.common.visualization import MakeMeshcat, SaveRecording
-    from rehab_drake.diagrams.ankle_ilc.figures import WriteAnkleIlcFigures
-    from rehab_drake.diagrams.ankle_ilc.metrics import FormatAnkleIlcSummary, MeasureAnkleIlc
-
-    out = Path(out) / "ankle_ilc"
-    meshcat = MakeMeshcat() if record else None
-    r = RunAnkleIlc(scenario, meshcat=meshcat, progress=progress)
-    metrics = MeasureAnkleIlc(r, scenario)
-    files = [r.save(out / "results.npz")]
-    files += WriteAnkleIlcFigures(r, scenario, metrics, out)
-    if meshcat is not None:
-        files.append(SaveRecording(meshcat, out / "recording.html"))
-    return FormatAnkleIlcSummary(r, metrics, files)
-
-
-# -- the fault matrix (rehab_drake.diagrams.faults) ---------------------------------------------
-#: Repetitions of the short version: the first adapts (its force passes the threshold, eq.
-#: 15 holds the phase), the second runs with the offset learned from it.
-FAULT_TRIAL_REPETITIONS = 2
-
-
-def AnkleIlcFaultScenario(scenario: AnkleIlcScenario, faults) -> AnkleIlcScenario:
-    """The fault matrix's short version of ``scenario``: its first ``FAULT_TRIAL_REPETITIONS``
-    repetitions (47.5 s on the default exercise), with ``faults`` injected."""
-    dmp = dc.replace(scenario.dmp, repetitions=min(scenario.dmp.repetitions, FAULT_TRIAL_REPETITIONS))
-    return dc.replace(scenario, dmp=dmp, faults=tuple(faults))
-
-
-def PrepareAnkleIlcFaultTrials(scenario: AnkleIlcScenario):
-    """What every row of the fault matrix shares: the exercise's DMP (``FitAnkleExerciseDmp``)."""
-    return FitAnkleExerciseDmp(scenario)
-
-
-def RunAnkleIlcFaultTrial(scenario: AnkleIlcScenario, prepared, emergency_button_time=None) -> Results:
-    """``scenario`` (its faults injected) with the DMP ``prepared``, headless, logging what
-    the matrix measures (``MakeAnkleIlcDiagram``'s ``fault_logs``: ``wrench``, the sensor's
-    reading before the fault, and ``contact_wrench``, its unfiltered twin). Returns the
-    Results of ``RunAnkleIlc`` with ``meta["logged_samples"]`` and ``meta["duration"]`` (the
-    simulated time). An exception in a system ends the run early: what was logged is
-    returned with ``meta["incomplete"]`` and ``meta["error"]``."""
-    try:
-        r = RunAnkleIlc(
-            scenario, dmp_model=prepared, emergency_button_time=emergency_button_time, fault_logs=True
-        )
-    except Exception as e:  # noqa: BLE001 - a fault's outcome, recorded
-        r = getattr(e, "partial_results", None)
-        if r is None:
-            raise
-    r.meta.update(logged_samples=int(len(r["time"])), duration=float(r.meta["simulated_s"]))
-    return r
-
-
-def AnkleIlcSensorFault(fault_type: str, onset: float):
-    """The fault of each type the ankle's force/torque sensor gets in the matrix (wrench
-    channels [m_x, m_y, m_z, f_x, f_y, f_z]): NaN for 0.5 s, a 2 s dropout, stuck at 0 for
-    2 s (every channel), a 300 N spike on f_z for 50 ms, the reading clipped for 3 s at 4 N
-    (forces) and 1 N m (moments), below every threshold of the memory (a sensor whose
-    range is far too small: it hides the force from the memory and the supervisor alike),
-    a bias drifting at 100 N/s on f_z for 5 s, and a 1 s burst of 30 N (3 N m) noise: the
-    same spike, drift and burst as the knee's sensor gets."""
-    forces, moments = (3, 4, 5), (0, 1, 2)
-    table = {
-        "nan": dict(duration=0.5),
-        "dropout": dict(duration=2.0),
-        "stuck": dict(duration=2.0, magnitude=0.0),
-        "spike": dict(duration=0.05, magnitude=300.0, channels=(5,)),
-        "saturation": (
-            dict(duration=3.0, magnitude=4.0, channels=forces),
-            dict(duration=3.0, magnitude=1.0, channels=moments),
-        ),
-        "bias_drift": dict(duration=5.0, magnitude=100.0, channels=(5,)),
-        "noise_burst": (
-            dict(duration=1.0, magnitude=30.0, channels=forces),
-            dict(duration=1.0, magnitude=3.0, channels=moments),
-        ),
-    }
-    return FaultRow(fault_type, onset, table)
-
-
-def AnkleIlcFaultOnsets(r) -> list:
-    """Onsets from a fault-free short run: 1 s into the exercise (before the force passes the
-    threshold), the middle of the first phase stop (eq. 15 holding the phase while the force
-    passes the threshold: the adaptation; the exercise's start + 5 s if there is none) and
-    2 s into the second repetition (the learned offset in use; 3 s before the end with one
-    repetition)."""
-    t = np.asarray(r["time"], float)
-    begin = float(r.meta.get("settle_time", 1.5))
-    from rehab_drake.diagrams.ankle_ilc.metrics import PhaseStops
-
-    stops = PhaseStops(r)
-    adapting = 0.5 * (stops[0][0] + stops[0][1]) if stops else begin + 5.0
-    boundaries = t[np.flatnonzero(np.diff(np.asarray(r["repetition"])) > 0) + 1]
-    end = float(t[-1])
-    later = float(boundaries[0]) + 2.0 if boundaries.size and boundaries[0] + 2.0 < end - 1.0 else end - 3.0
-    return [round(begin + 1.0, 2), round(adapting, 2), round(later, 2)]
-
-
-def AnkleIlcFaultHooks():
-    """The ankle experiment's FaultHooks (``rehab-drake faults ankle-ilc``)."""
-    from rehab_drake.diagrams.ankle_ilc.metrics import MeasureAnkleIlcFaultTrial
-    from rehab_drake.diagrams.registry import FaultHooks
-
-    return FaultHooks(
-        prepare=PrepareAnkleIlcFaultTrials,
-        short_scenario=AnkleIlcFaultScenario,
-        run=RunAnkleIlcFaultTrial,
-        measure=MeasureAnkleIlcFaultTrial,
-        fault=AnkleIlcSensorFault,
-        onsets=AnkleIlcFaultOnsets,
-        bad_parameter="safety: {stop_fraction: 1.5}",
-    )

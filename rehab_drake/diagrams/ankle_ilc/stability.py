@@ -98,10 +98,10 @@ from rehab_drake.systems.workspace_command import Ankle3PrsWorkspaceCommand
 
 __all__ = [
     "ANALYSIS_TIME_STEP",
-    "AnalysisScenario",
     "ILC_DELAY_SAMPLES",
     "AdmittanceGainMargin",
     "AdmittanceLoopIsStable",
+    "AnalysisScenario",
     "ForceResponseAtKneeStiffness",
     "FrequencyGrid",
     "HeaveLoop",

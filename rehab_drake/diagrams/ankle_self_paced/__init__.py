@@ -5,7 +5,7 @@ joint control): the systems compose across robots. A protective-stop SafetySuper
 between the RDMP's joint command and the joint control (``safety``), sensor faults can be
 injected after the force/torque sensor (``faults``), and ``rehab-drake faults
 ankle-self-paced`` runs the fault matrix (``AnkleFaultHooks``) and ``rehab-drake sweep
-ankle-self-paced`` a population of feet (``AnkleSelfPacedRunMetrics``).
+ankle-self-paced`` a population of feet.
 """
 
 from rehab_drake.diagrams.ankle_self_paced.diagram import (
@@ -16,18 +16,24 @@ from rehab_drake.diagrams.ankle_self_paced.diagram import (
     FitAnkleRdmp,
     MakeAnkleSelfPacedDiagram,
 )
-from rehab_drake.diagrams.ankle_self_paced.figures import WriteAnkleSelfPacedFigure
-from rehab_drake.diagrams.ankle_self_paced.metrics import AnkleSelfPacedRunMetrics, MeasureAnkleFaultTrial
-from rehab_drake.diagrams.ankle_self_paced.run import (
+from rehab_drake.diagrams.ankle_self_paced.faults import (
     AnkleFaultHooks,
     AnkleFaultScenario,
     AnkleSensorFault,
-    MeasureAnkleSelfPaced,
+    MeasureAnkleFaultTrial,
     PrepareAnkleFaultTrials,
     RunAnkleFaultTrial,
-    RunAnkleSelfPaced,
-    RunAnkleSelfPacedToFiles,
 )
+from rehab_drake.diagrams.ankle_self_paced.figures import (
+    WriteAnkleSelfPacedFigure,
+    WriteAnkleSelfPacedFigures,
+)
+from rehab_drake.diagrams.ankle_self_paced.metrics import (
+    AnkleSelfPacedMetrics,
+    FormatAnkleSelfPacedSummary,
+    MeasureAnkleSelfPaced,
+)
+from rehab_drake.diagrams.ankle_self_paced.run import AnkleGmr, RunAnkleSelfPaced
 from rehab_drake.diagrams.ankle_self_paced.scenario import (
     SCENARIO_FILE,
     AnkleSelfPacedScenario,
@@ -41,12 +47,14 @@ __all__ = [
     "AnkleCommandLimits",
     "AnkleFaultHooks",
     "AnkleFaultScenario",
+    "AnkleGmr",
     "AnkleRestCommand",
     "AnkleSelfPacedDiagram",
-    "AnkleSelfPacedRunMetrics",
+    "AnkleSelfPacedMetrics",
     "AnkleSelfPacedScenario",
     "AnkleSensorFault",
     "FitAnkleRdmp",
+    "FormatAnkleSelfPacedSummary",
     "LoadAnkleSelfPacedScenario",
     "MakeAnkleSelfPacedDiagram",
     "MeasureAnkleFaultTrial",
@@ -54,16 +62,20 @@ __all__ = [
     "PrepareAnkleFaultTrials",
     "RunAnkleFaultTrial",
     "RunAnkleSelfPaced",
-    "RunAnkleSelfPacedToFiles",
     "WriteAnkleSelfPacedFigure",
+    "WriteAnkleSelfPacedFigures",
 ]
 
 EXPERIMENT = Experiment(
     name="ankle-self-paced",
-    summary="across papers: paper 000's self-paced gate on paper 001's 3-PRS with an injured foot",
+    title="across papers: paper 000's self-paced gate on paper 001's 3-PRS with an injured foot",
     scenario_file=SCENARIO_FILE,
     loader=LoadAnkleSelfPacedScenario,
-    main=RunAnkleSelfPacedToFiles,
-    metrics=AnkleSelfPacedRunMetrics,
+    run=RunAnkleSelfPaced,
+    measure=MeasureAnkleSelfPaced,
+    write_figures=WriteAnkleSelfPacedFigures,
+    summary=FormatAnkleSelfPacedSummary,
+    folder="ankle_self_paced",
+    recording="stage3_recording.html",
     faults=AnkleFaultHooks(),
 )

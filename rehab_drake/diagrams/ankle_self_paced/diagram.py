@@ -1,8 +1,12 @@
-"""Paper 000's self-paced gate on the 3-PRS, built only from the package's systems:
+"""Paper 000's self-paced gate on the 3-PRS, built only from the package's systems: the
+robot's station and the paper's controller joined by port name alone
+(``rehab_drake.diagrams.seam``):
 
-plant (robot + foot) -> ForceTorqueSensor [-> SensorFaultInjector] -> dorsiflexion moment
-    (MatrixGain) -> GmrZScoreGate -> ReversibleDmp (joint space) [-> SafetySupervisor]
-    -> joint control -> plant
+    station:    plant (robot + foot) -> ForceTorqueSensor [-> SensorFaultInjector]
+                    -> ft_sensor.wrench
+                ankle_3prs.position, .velocity [-> SafetySupervisor] -> joint control -> plant
+    controller: ft_sensor.wrench -> dorsiflexion moment (MatrixGain) -> GmrZScoreGate
+                    -> ReversibleDmp (joint space) -> ankle_3prs.position, .velocity
 
 The supervisor (``scenario.safety``, on by default) watches the sensor's (possibly faulty)
 wrench and the RDMP's joint command; the injector (``scenario.faults``, none by default) is
@@ -15,9 +19,11 @@ import typing
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, MatrixGain, VectorLogSink
+from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, MatrixGain
 
+from rehab_drake.common.simulation import AddLoggers
 from rehab_drake.diagrams.ankle_self_paced.scenario import AnkleSelfPacedScenario
+from rehab_drake.diagrams.seam import AddCommandInputs, ConnectByPortName, ExportCommanded, PortNames
 from rehab_drake.diagrams.stations import AddAnkle3PrsStation
 from rehab_drake.learning import fit_rdmp
 from rehab_drake.models.ankle_3prs.exercises import RepetitionPoses
@@ -43,7 +49,8 @@ REST_POSE = (0.3, 0.0, 0.0)
 
 @dc.dataclass
 class AnkleSelfPacedDiagram:
-    """What ``MakeAnkleSelfPacedDiagram`` built: the diagram, its parts and its loggers."""
+    """What ``MakeAnkleSelfPacedDiagram`` built: the diagram of the station and the
+    controller joined by port name, their parts and every logger by signal name."""
 
     diagram: object
     station: object
@@ -51,6 +58,8 @@ class AnkleSelfPacedDiagram:
     gate: typing.Optional[GmrZScoreGate]
     loggers: dict
     supervisor: typing.Optional[SafetySupervisor] = None
+    station_diagram: object = None
+    controller_diagram: object = None
 
 
 def FitAnkleRdmp(scenario: AnkleSelfPacedScenario):
@@ -61,40 +70,33 @@ def FitAnkleRdmp(scenario: AnkleSelfPacedScenario):
     return q, fit_rdmp(q, dt, n_basis=scenario.n_basis, alpha_x=scenario.rdmp.alpha_x)
 
 
-def MakeAnkleSelfPacedDiagram(
+def MakeAnkleSelfPacedStation(
     scenario: AnkleSelfPacedScenario,
-    rdmp_model,
-    gmr=None,
-    injured: bool = False,
-    foot=None,
+    foot,
     meshcat=None,
     emergency_button_time: typing.Optional[float] = None,
     log_safety: bool = False,
-) -> AnkleSelfPacedDiagram:
-    """One stage's diagram: with ``gmr`` the gate closes the loop (stage 3), without it nu = 1
-    (stage 1). ``foot`` overrides the scenario's (a demonstration's moment scale).
+):
+    """The 3-PRS station of this experiment (``rehab_drake.diagrams.seam``): the robot and
+    the foot ``foot`` (``AddAnkle3PrsStation``), the boot's force/torque sensor with the
+    scenario's faults, the SafetySupervisor (``scenario.safety``: on a stop the platform
+    comes to ``REST_POSE``) between the command and the joint control, the scripted
+    emergency button, and with ``meshcat`` the scene and the supervisor's light.
 
-    Args:
-        meshcat: a Meshcat to draw the robot, the foot and the seated patient in, with the
-            supervisor's state as a light above the boot (green; red on a stop, named after
-            its reason).
-        emergency_button_time: when the supervisor's emergency button is pressed (and held),
-            s; None: never.
-        log_safety: log, besides the phase, moment, nu and z, the sensor's true wrench
-            (``wrench``), the RDMP's joint command (``q_ref``), the supervisor's ``status``
-            (``safety``) and the command it sends (``safe_command``, [q; q_dot]), and with
-            faults the wrench as its consumers got it (``sensed_wrench``).
-    """
-    scenario = copy.deepcopy(scenario)
-    foot = dc.replace(scenario.foot if foot is None else foot, injured=injured)
+    Inputs ``ankle_3prs.position`` and ``.velocity`` (the joint command q1, q6, q8);
+    outputs ``ft_sensor.wrench`` (faults and all), ``ankle_3prs.position_commanded``,
+    ``ankle_3prs.state_estimated`` and, with the supervisor, ``safety.status``. With
+    ``log_safety`` it logs the sensor's true ``wrench``, the supervisor's ``safety`` and
+    ``safe_command`` and, with faults, ``sensed_wrench``. Returns (diagram, parts,
+    supervisor or None, loggers, names)."""
     b = DiagramBuilder()
+    names = PortNames("ankle_3prs")
     station = AddAnkle3PrsStation(b, scenario.plant_config, foot, sensor_params=scenario.sensor)
-    dmp = b.AddNamedSystem("rdmp", ReversibleDmp(rdmp_model, scenario.rdmp))
+    position, velocity = AddCommandInputs(b, names, len(station.plant.GetJointActuatorIndices(station.robot)))
     # the sensor's reading as its consumers get it: with the scenario's faults, if any
     sensed = AddSensorFaults(
         b, station.ports["wrench"], scenario.faults, scenario.sensor.time_step, scenario.random_seed
     )
-    position, velocity = dmp.GetOutputPort("position"), dmp.GetOutputPort("velocity")
     supervisor = None
     if scenario.safety.enabled:
         supervisor = _AddSupervisor(b, scenario, station, sensed, position, velocity, emergency_button_time)
@@ -102,35 +104,22 @@ def MakeAnkleSelfPacedDiagram(
         split = b.AddNamedSystem("safe_command_split", Demultiplexer([n, n]))
         b.Connect(supervisor.GetOutputPort("safe_command"), split.get_input_port())
         position, velocity = split.get_output_port(0), split.get_output_port(1)
+        b.ExportOutput(supervisor.GetOutputPort("status"), names.status)
     elif emergency_button_time is not None:
         raise ValueError("emergency_button_time needs the supervisor (safety.enabled)")
     AddAnkle3PrsJointControl(b, station, position, velocity, scenario.joint_control)
-    moment = b.AddNamedSystem("dorsiflexion_moment", MatrixGain(MOMENT_FROM_WRENCH))
-    b.Connect(sensed, moment.get_input_port())
-    gate = None
-    if gmr is not None:
-        gate = b.AddNamedSystem("gate", GmrZScoreGate(gmr, scenario.gate))
-        b.Connect(dmp.GetOutputPort("phase"), gate.GetInputPort("phase"))
-        b.Connect(moment.get_output_port(), gate.GetInputPort("force"))
-        nu = gate.GetOutputPort("relative_velocity")
-    else:
-        nu = b.AddNamedSystem("nominal_velocity", ConstantVectorSource([1.0])).get_output_port()
-    b.Connect(nu, dmp.GetInputPort("relative_velocity"))
-    ports = {"phase": dmp.GetOutputPort("phase"), "force": moment.get_output_port(), "nu": nu}
-    if gate is not None:
-        ports["z"] = gate.GetOutputPort("z_score")
+    b.ExportOutput(sensed, names.wrench)
+    ExportCommanded(b, names, position, velocity)
+    b.ExportOutput(station.plant.get_state_output_port(station.robot), names.state_estimated)
+    ports = {}
     if log_safety:
         ports["wrench"] = station.ports["wrench"]
-        ports["q_ref"] = dmp.GetOutputPort("position")
         if supervisor is not None:
             ports["safety"] = supervisor.GetOutputPort("status")
             ports["safe_command"] = supervisor.GetOutputPort("safe_command")
         if scenario.faults:
             ports["sensed_wrench"] = sensed
-    loggers = {}
-    for name, port in ports.items():
-        loggers[name] = b.AddNamedSystem(f"log_{name}", VectorLogSink(port.size(), scenario.rdmp.time_step))
-        b.Connect(port, loggers[name].get_input_port())
+    loggers = AddLoggers(b, ports, scenario.rdmp.time_step)
     if meshcat is not None:
         from rehab_drake.common.visualization import ApplyVisualization
 
@@ -147,7 +136,87 @@ def MakeAnkleSelfPacedDiagram(
                 radius=0.025,
             )
         station.FrameCamera(meshcat)
-    return AnkleSelfPacedDiagram(b.Build(), station, dmp, gate, loggers, supervisor)
+    diagram = b.Build()
+    diagram.set_name("station")
+    return diagram, station, supervisor, loggers, names
+
+
+def MakeAnkleSelfPacedController(
+    scenario: AnkleSelfPacedScenario, rdmp_model, gmr, names: PortNames, log_command: bool = False
+):
+    """Paper 000's controller on the 3-PRS: the dorsiflexion moment of the sensed wrench
+    (``MOMENT_FROM_WRENCH``) -> GmrZScoreGate (with ``gmr``; without it nu = 1) ->
+    ReversibleDmp in joint space. Input ``<sensor>.wrench``; outputs ``<robot>.position``
+    and ``<robot>.velocity``. Logs ``phase``, ``force`` (the moment), ``nu``, with the gate
+    ``z`` and with ``log_command`` the joint command ``q_ref``. Returns (diagram, dmp, gate
+    or None, loggers)."""
+    b = DiagramBuilder()
+    dmp = b.AddNamedSystem("rdmp", ReversibleDmp(rdmp_model, scenario.rdmp))
+    moment = b.AddNamedSystem("dorsiflexion_moment", MatrixGain(MOMENT_FROM_WRENCH))
+    b.ExportInput(moment.get_input_port(), names.wrench)
+    gate = None
+    if gmr is not None:
+        gate = b.AddNamedSystem("gate", GmrZScoreGate(gmr, scenario.gate))
+        b.Connect(dmp.GetOutputPort("phase"), gate.GetInputPort("phase"))
+        b.Connect(moment.get_output_port(), gate.GetInputPort("force"))
+        nu = gate.GetOutputPort("relative_velocity")
+    else:
+        nu = b.AddNamedSystem("nominal_velocity", ConstantVectorSource([1.0])).get_output_port()
+    b.Connect(nu, dmp.GetInputPort("relative_velocity"))
+    b.ExportOutput(dmp.GetOutputPort("position"), names.position)
+    b.ExportOutput(dmp.GetOutputPort("velocity"), names.velocity)
+    ports = {"phase": dmp.GetOutputPort("phase"), "force": moment.get_output_port(), "nu": nu}
+    if gate is not None:
+        ports["z"] = gate.GetOutputPort("z_score")
+    if log_command:
+        ports["q_ref"] = dmp.GetOutputPort("position")
+    loggers = AddLoggers(b, ports, scenario.rdmp.time_step)
+    diagram = b.Build()
+    diagram.set_name("controller")
+    return diagram, dmp, gate, loggers
+
+
+def MakeAnkleSelfPacedDiagram(
+    scenario: AnkleSelfPacedScenario,
+    rdmp_model,
+    gmr=None,
+    injured: bool = False,
+    foot=None,
+    meshcat=None,
+    emergency_button_time: typing.Optional[float] = None,
+    log_safety: bool = False,
+) -> AnkleSelfPacedDiagram:
+    """One stage's diagram: the station (``MakeAnkleSelfPacedStation``) and the controller
+    (``MakeAnkleSelfPacedController``) joined by port name alone. With ``gmr`` the gate
+    closes the loop (stage 3), without it nu = 1 (stage 1). ``foot`` overrides the
+    scenario's (a demonstration's moment scale).
+
+    Args:
+        meshcat: a Meshcat to draw the robot, the foot and the seated patient in, with the
+            supervisor's state as a light above the boot (green; red on a stop, named after
+            its reason).
+        emergency_button_time: when the supervisor's emergency button is pressed (and held),
+            s; None: never.
+        log_safety: log, besides the phase, moment, nu and z, the sensor's true wrench
+            (``wrench``), the RDMP's joint command (``q_ref``), the supervisor's ``status``
+            (``safety``) and the command it sends (``safe_command``, [q; q_dot]), and with
+            faults the wrench as its consumers got it (``sensed_wrench``).
+    """
+    scenario = copy.deepcopy(scenario)
+    foot = dc.replace(scenario.foot if foot is None else foot, injured=injured)
+    station, parts, supervisor, station_loggers, names = MakeAnkleSelfPacedStation(
+        scenario, foot, meshcat, emergency_button_time, log_safety
+    )
+    controller, dmp, gate, loggers = MakeAnkleSelfPacedController(
+        scenario, rdmp_model, gmr, names, log_safety
+    )
+    b = DiagramBuilder()
+    b.AddSystem(station)
+    b.AddSystem(controller)
+    ConnectByPortName(b, station, controller)
+    return AnkleSelfPacedDiagram(
+        b.Build(), parts, dmp, gate, {**loggers, **station_loggers}, supervisor, station, controller
+    )
 
 
 def AnkleCommandLimits(scenario: AnkleSelfPacedScenario, station):

@@ -8,6 +8,14 @@ import numpy as np
 from rehab_drake.common.results import Results
 
 
+def WriteAnkleSelfPacedFigures(r: Results, metrics, out) -> list:
+    """The experiment's ``write_figures``: ``ankle_self_paced.png`` under ``out``
+    (``WriteAnkleSelfPacedFigure``, stage 2's GMR from the run's ``gmr_*``)."""
+    from rehab_drake.diagrams.ankle_self_paced.run import AnkleGmr
+
+    return [WriteAnkleSelfPacedFigure(r, AnkleGmr(r), Path(out) / "ankle_self_paced.png")]
+
+
 def WriteAnkleSelfPacedFigure(r: Results, gmr, path) -> Path:
     """Top: the dorsiflexion moment over the phase, the healthy demonstrations, the GMR's
     mean +- z_lim sigma band and the injured run; bottom: the injured run's phase and nu."""

@@ -166,8 +166,10 @@ def _comparison(metrics, scenario, path):
     return path
 
 
-def WriteEtsMarseVdcFigures(runs: dict, scenario, metrics, out) -> list:
-    """Writes the experiment's figures under ``out``; returns their paths."""
+def WriteEtsMarseVdcFigures(results, metrics, out) -> list:
+    """Writes the experiment's figures under ``out`` (the experiment's ``write_figures``; the
+    runs and the scenario are the metrics'); returns their paths."""
+    runs, scenario = metrics.runs, metrics.scenario
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     at_a = scenario.square.hold_time + scenario.square.approach_time  # the handle reaches A

@@ -12,8 +12,8 @@
 - Comparison: the RMS Cartesian error of each controller and subject, its mean, standard
   deviation and range per controller, and the spreads' ratios to VDC's.
 - The supervisor: the protective stops (``protective_stops``; the summary names each one's
-  reason and time) and, for the fault matrix (``MeasureEtsFaultTrial``), the commands sent,
-  the user's true force at the grip and the wall hits.
+  reason and time); the user's force at the grip and the wall hits, which the fault matrix
+  (``faults.py``) measures too.
 """
 
 import dataclasses as dc
@@ -23,19 +23,36 @@ import numpy as np
 
 from rehab_drake.common.results import Results
 from rehab_drake.diagrams.ets_marse_vdc.scenario import EtsMarseVdcScenario
-from rehab_drake.diagrams.faults import FirstProtectiveStop, MeasuredTrial
+from rehab_drake.diagrams.faults import FirstProtectiveStop
+from rehab_drake.diagrams.registry import ExperimentMetrics
 from rehab_drake.systems.virtual_wall import PHASE_FREE, PHASE_RETURNING, PHASE_STOPPED, PHASE_WAITING
 
 
-@dc.dataclass
-class EtsMarseVdcMetrics:
+@dc.dataclass(frozen=True)
+class EtsMarseVdcMetrics(ExperimentMetrics):
     """Named numbers of the experiment (``values``: name -> float, lengths in m, times in s)
     and, for the comparison, ``table``: rows (subject, arm scale, controller, RMS error m,
-    largest error m)."""
+    largest error m); ``results`` and ``scenario`` are the run's (ExperimentMetrics)."""
 
     experiment: str
     values: typing.Dict[str, float] = dc.field(default_factory=dict)
     table: typing.List[tuple] = dc.field(default_factory=list)
+
+    @property
+    def runs(self) -> dict:
+        """The runs measured, by name (``EtsMarseVdcRuns``)."""
+        return EtsMarseVdcRuns(self.results)
+
+    def scalars(self) -> dict:
+        """What a sweep tabulates: every named number (``values``) as a float."""
+        return {k: float(v) for k, v in self.values.items()}
+
+
+def EtsMarseVdcRuns(results: Results) -> dict:
+    """The runs {name: Results} of an experiment's Results (``RunEtsMarseVdc``'s): its parts
+    (band: ``high``, ``low``; comparison: ``<controller>_<subject>``) or ``{"run": results}``
+    for a single run (passive, walls)."""
+    return results.Parts() or {"run": results}
 
 
 def _rms(x) -> float:
@@ -64,9 +81,10 @@ def PhaseStarts(time, phase) -> typing.Dict[int, float]:
     return out
 
 
-def MeasureEtsMarseVdc(runs: dict, scenario: EtsMarseVdcScenario) -> EtsMarseVdcMetrics:
-    """The metrics of ``runs`` (RunEtsMarseVdc's result) for ``scenario``."""
-    m = EtsMarseVdcMetrics(scenario.experiment)
+def MeasureEtsMarseVdc(results: Results, scenario: EtsMarseVdcScenario) -> EtsMarseVdcMetrics:
+    """The metrics of ``results`` (RunEtsMarseVdc's) for ``scenario``."""
+    m = EtsMarseVdcMetrics(scenario.experiment, results=results, scenario=scenario)
+    runs = m.runs
     v = m.values
     sq = scenario.square
     at_a = sq.hold_time + sq.approach_time
@@ -140,17 +158,17 @@ def FormatComparisonTable(metrics: EtsMarseVdcMetrics) -> str:
     return "\n".join(lines)
 
 
-def FormatEtsMarseVdcSummary(runs, metrics: EtsMarseVdcMetrics, scenario, files=()) -> str:
-    """The one-screen summary: the metrics (lengths in mm), the comparison's table, the files."""
-    lines = [f"ETS-MARSE (paper 002), experiment {scenario.experiment}"]
+def FormatEtsMarseVdcSummary(metrics: EtsMarseVdcMetrics) -> str:
+    """The one-screen summary (the experiment's ``summary``): the metrics (lengths in mm),
+    the comparison's table, the protective stops."""
+    lines = [f"ETS-MARSE (paper 002), experiment {metrics.experiment}"]
     for name, value in metrics.values.items():
         keys = ("error", "deflection", "penetration", "max_y", "_mean", "_std", "_range")
         length = any(k in name for k in keys) and not any(k in name for k in ("over", "joint"))
         lines.append(f"  {name}: {1e3 * value:.4g} mm" if length else f"  {name}: {value:.4g}")
     if metrics.table:
         lines.append(FormatComparisonTable(metrics))
-    lines += FormatEtsStops(runs)
-    lines += [f"  wrote {f}" for f in files]
+    lines += FormatEtsStops(metrics.runs)
     return "\n".join(lines)
 
 
@@ -174,43 +192,6 @@ def FormatEtsStops(runs: dict) -> list:
     return lines
 
 
-def EtsMarseVdcRunMetrics(scenario: EtsMarseVdcScenario, results_path=None) -> dict:
-    """``Experiment.metrics`` for sweeps: runs ``scenario`` headless (no files) and returns
-    ``MeasureEtsMarseVdc``'s named numbers (m, s) as plain floats. With ``results_path`` the
-    run's Results are saved there too (``Results.save``: atomic) as one file: the single
-    run's Results as they are (passive, walls), or, for an experiment of several runs (band:
-    high and low; comparison: one per controller and subject), ``CombinedResults``."""
-    from rehab_drake.diagrams.ets_marse_vdc.run import RunEtsMarseVdc
-
-    runs = RunEtsMarseVdc(scenario)
-    if results_path is not None:
-        (runs["run"] if set(runs) == {"run"} else CombinedResults(runs)).save(results_path)
-    return {k: float(v) for k, v in MeasureEtsMarseVdc(runs, scenario).values.items()}
-
-
-def CombinedResults(runs: dict) -> Results:
-    """The runs {name: Results} of one experiment as one Results: every array and meta
-    entry of run ``name`` under ``"<name>__<key>"`` (result names are identifiers;
-    ``SplitResults`` takes them apart; run names hold no double underscore)."""
-    arrays = {f"{name}__{k}": v for name, r in runs.items() for k, v in r.items()}
-    meta = {f"{name}__{k}": v for name, r in runs.items() for k, v in r.meta.items()}
-    meta["runs"] = ",".join(runs)
-    return Results(arrays, meta)
-
-
-def SplitResults(combined: Results) -> dict:
-    """The runs {name: Results} that ``CombinedResults`` joined (e.g. read back with
-    ``Results.load``)."""
-    names = str(combined.meta["runs"]).split(",")
-    return {
-        name: Results(
-            {k.split("__", 1)[1]: v for k, v in combined.items() if k.split("__", 1)[0] == name},
-            {k.split("__", 1)[1]: v for k, v in combined.meta.items() if k.split("__", 1)[0] == name},
-        )
-        for name in names
-    }
-
-
 # -- the protective stop and the fault matrix ---------------------------------------------------
 def WallHitTimes(r) -> list:
     """The times (s) the walls began refusing the command (``refused`` rising): the hits."""
@@ -229,27 +210,3 @@ def GripForce(r, true: bool = True) -> np.ndarray:
     supervisor got."""
     key = "true_wrench" if true and "true_wrench" in r else "wrench"
     return np.linalg.norm(np.asarray(r[key], float)[:, 3:6], axis=1)
-
-
-def MeasureEtsFaultTrial(r) -> dict:
-    """The fault matrix's measures of a ``RunEtsFaultTrial`` results object (see
-    ``FaultHooks.measure``), over every logged control step: commands sent to the inner loop
-    (the supervisor's ``command``) that are non-finite or outside the supervisor's workspace
-    (the joints' limits less ``workspace_margin``); samples of the user's true force at the
-    grip (from the sensor's reading before the injected fault, the sensor's load taken out)
-    over the hand's limit; the first protective stop; the wall hits (the experiment's own
-    safe reaction) as ``reversals``."""
-    sent = np.asarray(r["command"], float)[:, :7]
-    lower = np.asarray(r["command_lower"], float) if "command_lower" in r else -np.inf
-    upper = np.asarray(r["command_upper"], float) if "command_upper" in r else np.inf
-    ok = np.all(np.isfinite(sent), axis=1) & np.all(sent >= lower, axis=1) & np.all(sent <= upper, axis=1)
-    hits = WallHitTimes(r)
-    return MeasuredTrial(
-        ok,
-        GripForce(r),
-        float(r.meta["force_limit_N"]),
-        FirstProtectiveStop(r, event_time=True),
-        hits,
-        len(r["time"]),
-        reversals=len(hits) if "refused" in r else None,
-    )

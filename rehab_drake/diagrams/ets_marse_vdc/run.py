@@ -1,11 +1,8 @@
-"""Runs paper 002's experiments on the ETS-MARSE (``RunEtsMarseVdc``, one run:
-``RunEtsMarseVdcOnce``), the command line's run to files (``RunEtsMarseVdcToFiles``) and the
-fault matrix's hooks (``EtsFaultHooks``)."""
+"""Runs paper 002's experiments on the ETS-MARSE (``RunEtsMarseVdc``, the experiment's
+``run``; one run: ``RunEtsMarseVdcOnce``)."""
 
-import dataclasses as dc
 import math
 import typing
-from pathlib import Path
 
 import numpy as np
 from pydrake.common import RandomGenerator
@@ -146,143 +143,38 @@ def ComparisonSubjects(scenario: EtsMarseVdcScenario) -> np.ndarray:
     return SampleArmScales(scenario.random_seed, c.subjects, c.spread)
 
 
-def RunEtsMarseVdc(scenario: EtsMarseVdcScenario = None, meshcat=None, progress: bool = False) -> dict:
-    """Runs ``scenario``'s experiment (default the packaged Fig. 10). Returns {name: Results}:
-    passive and walls ``{"run": ...}``; band ``{"high": ..., "low": ...}``; comparison
-    ``{"<controller>_<subject>": ...}`` for every controller and subject (subject index from
-    0, its scale in ``meta["arm_scale"]``). ``meshcat`` records the (first) run."""
+def RunEtsMarseVdc(scenario: EtsMarseVdcScenario = None, *, meshcat=None, progress: bool = False) -> Results:
+    """Runs ``scenario``'s experiment (default the packaged Fig. 10). Returns its Results:
+    passive and walls, the one run's (``RunEtsMarseVdcOnce``); band and comparison, one
+    Results of named parts (``Results.FromParts``; ``results.Parts()`` takes them apart):
+    band ``high`` and ``low``; comparison ``<controller>_<subject>`` for every controller
+    and subject (subject index from 0, its scale in the part's ``meta["arm_scale"]``).
+    ``meshcat`` records the (first) run.
+
+    Interrupted (an exception in a system, KeyboardInterrupt, ``Terminated``), the
+    exception leaves with ``partial_results``: the finished parts and the interrupted
+    one's samples so far, ``meta["incomplete"]``."""
     scenario = LoadEtsMarseVdcScenario() if scenario is None else scenario
+    if scenario.experiment not in ("band", "comparison"):
+        return RunEtsMarseVdcOnce(scenario, meshcat=meshcat, progress=progress)
     if scenario.experiment == "band":
-        return {
-            "high": RunEtsMarseVdcOnce(scenario, help="high", meshcat=meshcat, progress=progress),
-            "low": RunEtsMarseVdcOnce(scenario, help="low", progress=progress),
-        }
-    if scenario.experiment == "comparison":
-        runs = {}
-        for i, scale in enumerate(ComparisonSubjects(scenario)):
-            for kind in scenario.comparison.controllers:
-                runs[f"{kind}_{i}"] = RunEtsMarseVdcOnce(
-                    scenario, kind, arm_scale=float(scale), progress=progress
-                )
-        return runs
-    return {"run": RunEtsMarseVdcOnce(scenario, meshcat=meshcat, progress=progress)}
-
-
-def RunEtsMarseVdcToFiles(
-    scenario: EtsMarseVdcScenario, out, record: bool = True, progress: bool = False
-) -> str:
-    """What ``rehab-drake simulate ets-marse-vdc`` does: runs the scenario and writes
-    ``out/ets_marse/``: ``results_<experiment>[_<run>].npz``, the figures (PNG) and, for the
-    wall test when ``record``, the meshcat recording ``recording_walls_mode<m>.html``.
-    Returns the summary (the comparison's table among it)."""
-    from rehab_drake.common.visualization import MakeMeshcat, SaveRecording
-    from rehab_drake.diagrams.ets_marse_vdc.figures import WriteEtsMarseVdcFigures
-    from rehab_drake.diagrams.ets_marse_vdc.metrics import FormatEtsMarseVdcSummary, MeasureEtsMarseVdc
-
-    out = Path(out) / "ets_marse"
-    tag = scenario.experiment if scenario.experiment != "walls" else f"walls_mode{scenario.walls.mode}"
-    meshcat = MakeMeshcat() if record and scenario.experiment == "walls" else None
-    runs = RunEtsMarseVdc(scenario, meshcat=meshcat, progress=progress)
-    metrics = MeasureEtsMarseVdc(runs, scenario)
-    files = [r.save(out / f"results_{tag}_{name}.npz") for name, r in runs.items()]
-    files += WriteEtsMarseVdcFigures(runs, scenario, metrics, out)
-    if meshcat is not None:
-        files.append(SaveRecording(meshcat, out / f"recording_{tag}.html"))
-    return FormatEtsMarseVdcSummary(runs, metrics, scenario, files)
-
-
-# -- the fault matrix (rehab_drake.diagrams.faults) --------------------------------------------
-#: The fault matrix's short run: Fig. 14's wall test (active mode, eq. 27; wall mode 1) with the
-#: user's script compressed: the push from 0.2 s (the wall hit at about 0.76 s), the hold at
-#: the wall, the pull back from 2.0 s, on to line_end from 2.5 s, the end at 3.0 s.
-FAULT_WALLS = dict(mode=1, push_start=0.2, release_time=2.0, continue_time=2.5, duration=3.0)
-
-
-def EtsFaultScenario(scenario: EtsMarseVdcScenario, faults) -> EtsMarseVdcScenario:
-    """The fault matrix's short version of ``scenario``: the wall test (``FAULT_WALLS``), where
-    the sensor matters most: in active mode the sensed force is the only thing that moves the
-    robot (the admittance integrates it into the command), and the wall's refusal is the
-    experiment's own safe reaction. A ``duration`` > 0 in ``scenario`` shortens it further
-    (tests). Logged every control step (``log_period`` = ``time_step``), so every command sent
-    and every sample of the force is measured; ``faults`` injected."""
-    walls = dc.replace(scenario.walls, **FAULT_WALLS)
-    return dc.replace(
-        scenario,
-        experiment="walls",
-        walls=walls,
-        duration=scenario.duration,
-        log_period=scenario.time_step,
-        faults=tuple(faults),
-    )
-
-
-def PrepareEtsFaultTrials(scenario: EtsMarseVdcScenario):
-    """What every row shares: nothing (the wall test has no offline fit). Returns None."""
-    return None
-
-
-def RunEtsFaultTrial(scenario: EtsMarseVdcScenario, prepared=None, emergency_button_time=None) -> Results:
-    """The short wall test of ``scenario`` (``EtsFaultScenario``), headless, the emergency
-    button pressed at ``emergency_button_time`` s (None: never). Returns RunEtsMarseVdcOnce's
-    Results (``meta["logged_samples"]``, ``meta["duration"]``). An exception in a system ends
-    the run early: what was logged is returned with ``meta["incomplete"]`` and ``meta["error"]``."""
-    try:
-        return RunEtsMarseVdcOnce(scenario, emergency_button_time=emergency_button_time)
-    except Exception as e:  # noqa: BLE001 - a fault's outcome, recorded
-        partial = getattr(e, "partial_results", None)
-        if partial is None:
+        plan = [("high", dict(help="high", meshcat=meshcat)), ("low", dict(help="low"))]
+    else:
+        plan = [
+            (f"{kind}_{i}", dict(controller=kind, arm_scale=float(scale)))
+            for i, scale in enumerate(ComparisonSubjects(scenario))
+            for kind in scenario.comparison.controllers
+        ]
+    parts = {}
+    for name, kwargs in plan:
+        try:
+            parts[name] = RunEtsMarseVdcOnce(scenario, progress=progress, **kwargs)
+        except BaseException as e:
+            partial = getattr(e, "partial_results", None)
+            if partial is not None:
+                parts[name] = partial
+            e.partial_results = Results.FromParts(
+                parts, meta=dict(incomplete=True, error=f"{type(e).__name__}: {e}"[:500], interrupted_in=name)
+            )
             raise
-        return partial
-
-
-def EtsSensorFault(fault_type: str, onset: float):
-    """The fault of each type the handle's force/torque sensor gets in the matrix (wrench
-    channels [Mx, My, Mz, Fx, Fy, Fz], sensor frame): NaN for 0.5 s; a 1 s dropout; stuck at
-    0 for 1 s (every channel); a 300 N spike on Fz for 20 ms (a knock on the handle); the
-    forces clipped at 5 N for 1 s (a sensor whose range is below the user's 10 N push); a
-    bias drifting at 100 N/s on Fz for 1.5 s; a 1 s burst of 10 N (1 N m) noise, the size of
-    the user's own push."""
-    from rehab_drake.systems.fault_injection import FaultRow
-
-    forces = (3, 4, 5)
-    table = {
-        "nan": dict(duration=0.5),
-        "dropout": dict(duration=1.0),
-        "stuck": dict(duration=1.0, magnitude=0.0),
-        "spike": dict(duration=0.02, magnitude=300.0, channels=(5,)),
-        "saturation": dict(duration=1.0, magnitude=5.0, channels=forces),
-        "bias_drift": dict(duration=1.5, magnitude=100.0, channels=(5,)),
-        "noise_burst": (
-            dict(duration=1.0, magnitude=10.0, channels=forces),
-            dict(duration=1.0, magnitude=1.0, channels=(0, 1, 2)),
-        ),
-    }
-    return FaultRow(fault_type, onset, table)
-
-
-def EtsFaultOnsets(r) -> list:
-    """Onsets from a fault-free short run: 0.5 s (the push toward the wall, before the hit),
-    the first wall hit (the walls' refusal: the experiment's own safe reaction; 0.8 s if there
-    is none) and 1 s after it (the handle held at the wall, the user still pushing)."""
-    from rehab_drake.diagrams.ets_marse_vdc.metrics import WallHitTimes
-
-    hits = WallHitTimes(r)
-    hit = hits[0] if hits else 0.8
-    end = float(r.time[-1])
-    return [0.5, round(hit, 3), round(min(hit + 1.0, end - 0.5), 3)]
-
-
-def EtsFaultHooks():
-    """The experiment's FaultHooks (``rehab-drake faults ets-marse-vdc``)."""
-    from rehab_drake.diagrams.ets_marse_vdc.metrics import MeasureEtsFaultTrial
-    from rehab_drake.diagrams.registry import FaultHooks
-
-    return FaultHooks(
-        prepare=PrepareEtsFaultTrials,
-        short_scenario=EtsFaultScenario,
-        run=RunEtsFaultTrial,
-        measure=MeasureEtsFaultTrial,
-        fault=EtsSensorFault,
-        onsets=EtsFaultOnsets,
-        bad_parameter="workspace_margin: 0.5",
-    )
+    return Results.FromParts(parts)

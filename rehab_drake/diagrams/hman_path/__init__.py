@@ -7,6 +7,10 @@ path (eq. 11) under an unknown disturbance (eq. 12), against fixed impedance (se
     HumanPathForce f_h -> PathTrajectoryLearner -> delta_t, [X_d, Xdot_d] -> disturbance
     e - [delta_t, 0], u1 = M_d Xdd_d + B_d Xdot_d - f_h -> AdaptiveImpedanceController -> plant
 
+The diagram (``diagram.py``) is the H-MAN's station (the plant, the user's arm, the measured
+f_h and its faults, the supervisor) and paper 003's controller, joined by port name alone
+(``rehab_drake.diagrams.seam``).
+
 Scenarios (``VARIANTS``): ``hman_path.yaml`` (assistive, adaptive, 20 cycles; ``mode`` and
 ``controller`` select the six runs of Figs. 6-9) and ``hman_path_trials.yaml`` (the
 multiple-trial study of Figs. 10-13, ``trials.py``).
@@ -18,14 +22,22 @@ f_h come from ``scenario.faults``, and ``rehab-drake faults hman-path`` runs the
 """
 
 from rehab_drake.diagrams.hman_path.diagram import HmanPathDiagram, MakeHmanPathDiagram
-from rehab_drake.diagrams.hman_path.figures import WriteHmanPathFigures
+from rehab_drake.diagrams.hman_path.experiment import (
+    FormatHmanPathExperimentSummary,
+    HmanPathRecords,
+    HmanPathTag,
+    MeasureHmanPathExperiment,
+    RunHmanPathExperiment,
+    WriteHmanPathExperimentFigures,
+)
+from rehab_drake.diagrams.hman_path.faults import HmanFaultHooks
+from rehab_drake.diagrams.hman_path.figures import WriteHmanPathFigures, WriteHmanPathTrialFiles
 from rehab_drake.diagrams.hman_path.metrics import (
     FormatHmanPathSummary,
     HmanPathMetrics,
-    HmanPathRunMetrics,
     MeasureHmanPath,
 )
-from rehab_drake.diagrams.hman_path.run import HmanFaultHooks, RunHmanPath, RunHmanPathToFiles
+from rehab_drake.diagrams.hman_path.run import RunHmanPath
 from rehab_drake.diagrams.hman_path.scenario import (
     CONTROLLERS,
     MODES,
@@ -37,8 +49,9 @@ from rehab_drake.diagrams.hman_path.scenario import (
 )
 from rehab_drake.diagrams.hman_path.trials import (
     HmanTrialStudy,
+    MeasureHmanPathTrials,
     RunHmanPathTrials,
-    RunHmanPathTrialsToFiles,
+    TrialRows,
     TrialScenario,
 )
 from rehab_drake.diagrams.registry import Experiment
@@ -48,6 +61,7 @@ __all__ = [
     "MODES",
     "SCENARIO_FILE",
     "VARIANTS",
+    "FormatHmanPathExperimentSummary",
     "FormatHmanPathSummary",
     "HmanFaultHooks",
     "HmanPathDiagram",
@@ -58,32 +72,29 @@ __all__ = [
     "LoadHmanPathScenario",
     "MakeHmanPathDiagram",
     "MeasureHmanPath",
+    "MeasureHmanPathExperiment",
+    "MeasureHmanPathTrials",
     "RunHmanPath",
     "RunHmanPathExperiment",
-    "RunHmanPathToFiles",
     "RunHmanPathTrials",
-    "RunHmanPathTrialsToFiles",
+    "TrialRows",
     "TrialScenario",
+    "WriteHmanPathExperimentFigures",
     "WriteHmanPathFigures",
+    "WriteHmanPathTrialFiles",
 ]
-
-
-def RunHmanPathExperiment(
-    scenario: HmanPathScenario, out, record: bool = True, progress: bool = False
-) -> str:
-    """The command line's run: the single run (``RunHmanPathToFiles``) or, for ``study:
-    trials``, the multiple-trial study (``RunHmanPathTrialsToFiles``, no recording)."""
-    if scenario.study == "trials":
-        return RunHmanPathTrialsToFiles(scenario, out, progress=progress)
-    return RunHmanPathToFiles(scenario, out, record=record, progress=progress)
-
 
 EXPERIMENT = Experiment(
     name="hman-path",
-    summary="paper 003 on the H-MAN: adaptive impedance in the path frame, trajectory learning",
+    title="paper 003 on the H-MAN: adaptive impedance in the path frame, trajectory learning",
     scenario_file=SCENARIO_FILE,
     loader=LoadHmanPathScenario,
-    main=RunHmanPathExperiment,
-    metrics=HmanPathRunMetrics,
+    run=RunHmanPathExperiment,
+    measure=MeasureHmanPathExperiment,
+    write_figures=WriteHmanPathExperimentFigures,
+    summary=FormatHmanPathExperimentSummary,
+    folder="hman_path",
+    tag=HmanPathTag,
+    records=HmanPathRecords,
     faults=HmanFaultHooks(),
 )

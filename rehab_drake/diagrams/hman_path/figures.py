@@ -13,13 +13,14 @@ from rehab_drake.diagrams.hman_path.trials import TRIAL_METRICS, HmanTrialStudy
 from rehab_drake.systems.path_learner import PAPER_003_DESIRED_FORCES
 
 
-def WriteHmanPathFigures(r: Results, scenario: HmanPathScenario, m: HmanPathMetrics, out) -> list:
+def WriteHmanPathFigures(r: Results, m: HmanPathMetrics, out) -> list:
     """Two PNGs. ``hman_path_<mode>_<controller>.png``, in the style of Figs. 6-8: (a) the
     handle's trajectory per cycle, (b) the normal error, (c) the tangential velocity, (d)
     the tangential force over the cycle's time, coloured from blue (cycle 1) to red (last);
     (e, f) the normal and tangential stiffness over time; (g, h) the cycle means.
     ``hman_path_<mode>_<controller>_learning.png``: the learning's convergence
-    (``WriteLearningFigure``)."""
+    (``WriteLearningFigure``). The scenario is the metrics'."""
+    scenario = m.scenario
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     rows = CycleRows(r)
@@ -140,3 +141,10 @@ def WriteHmanPathTrialFigures(study: HmanTrialStudy, out) -> list:
     fig.savefig(paths[-1], dpi=110)
     plt.close(fig)
     return paths
+
+
+def WriteHmanPathTrialFiles(r: Results, study: HmanTrialStudy, out) -> list:
+    """The study's files under ``out``: ``trials.csv`` (one row per run) and Figs. 10-13
+    (``WriteHmanPathTrialFigures``)."""
+    out = Path(out)
+    return [study.WriteCsv(out / "trials.csv")] + WriteHmanPathTrialFigures(study, out)

@@ -5,12 +5,13 @@ import dataclasses as dc
 import numpy as np
 
 from rehab_drake.common.results import Results
-from rehab_drake.diagrams.faults import FirstProtectiveStop, MeasuredTrial
+from rehab_drake.diagrams.faults import FirstProtectiveStop
 from rehab_drake.diagrams.hman_path.scenario import HmanPathScenario
+from rehab_drake.diagrams.registry import ExperimentMetrics
 
 
-@dc.dataclass
-class HmanPathMetrics:
+@dc.dataclass(frozen=True)
+class HmanPathMetrics(ExperimentMetrics):
     """Per cycle j of the robot's circle (arrays of length ``cycles``): ``normal_error`` the
     mean |e_n| (cm; e_n the contouring error against eq. 25's circle), ``tangential_force``
     the mean human force along the tangent f_ht (N, physical sign), ``force_error`` its mean
@@ -33,7 +34,7 @@ class HmanPathMetrics:
     bound, ``J_rt_bound`` = -int Delta f^2 / K_ht over the previous cycle, holds once the
     tracking term is small; it is what makes Delta J_rt positive in a cycle where the robot
     lags its reference as much as the reference misses X_vt. ``tangential_error`` is the
-    RMS of e_t (cm)."""
+    RMS of e_t (cm). ``results`` and ``scenario`` are the run's (ExperimentMetrics)."""
 
     normal_error: np.ndarray
     tangential_force: np.ndarray
@@ -59,6 +60,18 @@ class HmanPathMetrics:
             for name in ("normal_error", "tangential_force", "force_error", "K_nn", "K_tt", "D_nn", "D_tt")
         }
 
+    def scalars(self) -> dict:
+        """What a sweep tabulates: the cycle averages (``Means``), the last cycle's mean f_ht
+        and |e_n|, the learner's stops and the controller's gain limits."""
+        out = dict(self.Means())
+        out.update(
+            last_tangential_force=float(self.tangential_force[-1]),
+            last_normal_error=float(self.normal_error[-1]),
+            learner_stops=int(self.results.meta["learner_stops"]),
+            gain_limits=int(self.results.meta["gain_limits"]),
+        )
+        return out
+
 
 def CycleRows(r: Results) -> list:
     """The logged samples of each cycle."""
@@ -66,6 +79,7 @@ def CycleRows(r: Results) -> list:
 
 
 def MeasureHmanPath(r: Results, scenario: HmanPathScenario) -> HmanPathMetrics:
+    """The metrics of one run (``RunHmanPath``'s Results) of ``scenario``."""
     rows = CycleRows(r)
     f_ht, K, D = r["f_ht"], r["K"], r["D"]
     last = [k[-1] for k in rows]
@@ -99,10 +113,14 @@ def MeasureHmanPath(r: Results, scenario: HmanPathScenario) -> HmanPathMetrics:
         D_nn=D[last, 3],
         max_force=np.array([np.abs(r["u"][k]).max() for k in rows]),
         desired_force=float(scenario.desired_force),
+        results=r,
+        scenario=scenario,
     )
 
 
-def FormatHmanPathSummary(r: Results, m: HmanPathMetrics, files=()) -> str:
+def FormatHmanPathSummary(m: HmanPathMetrics) -> str:
+    """The one-screen summary of one run: the cycles' table, the safety counts, the stop."""
+    r = m.results
     meta = r.meta
     lines = [
         f"H-MAN path control, {meta['mode']} mode (f_hdt = {m.desired_force:g} N), {meta['controller']} "
@@ -127,30 +145,7 @@ def FormatHmanPathSummary(r: Results, m: HmanPathMetrics, files=()) -> str:
         lines.append(f"protective stop (supervisor, hand limit {limit:g} N): {FormatHmanStops(r)}")
     elif "safety_enabled" in meta:
         lines.append("protective stop: supervisor off (safety.enabled: false)")
-    lines += [f"wrote {f}" for f in files]
     return "\n".join(lines)
-
-
-def HmanPathRunMetrics(scenario: HmanPathScenario, results_path=None) -> dict:
-    """``Experiment.metrics`` for sweeps: runs ``scenario`` headless (no files) and returns
-    the run's cycle averages (``HmanPathMetrics.Means``), the last cycle's mean f_ht and
-    |e_n|, the safety counts and the wall time, as plain scalars. With ``results_path`` the
-    run's Results are saved there too (``Results.save``: atomic)."""
-    from rehab_drake.diagrams.hman_path.run import RunHmanPath
-
-    r = RunHmanPath(scenario)
-    if results_path is not None:
-        r.save(results_path)
-    m = MeasureHmanPath(r, scenario)
-    out = dict(m.Means())
-    out.update(
-        last_tangential_force=float(m.tangential_force[-1]),
-        last_normal_error=float(m.normal_error[-1]),
-        learner_stops=int(r.meta["learner_stops"]),
-        gain_limits=int(r.meta["gain_limits"]),
-        wall_s=float(r.meta["wall_s"]),
-    )
-    return out
 
 
 # -- the fault matrix and the protective stop -------------------------------------------------
@@ -164,31 +159,6 @@ def EffortClampEpisodes(r) -> list:
     ends = np.flatnonzero(over & ~np.r_[over[1:], False])
     t = np.asarray(r["time"], float)
     return [(float(t[a]), float(t[b])) for a, b in zip(starts, ends, strict=True)]
-
-
-def MeasureHmanFaultTrial(r) -> dict:
-    """The fault matrix's measures of a ``RunHmanFaultTrial`` results object (see
-    ``FaultHooks.measure``): ``unsafe_commands`` the samples in which what was sent on was
-    not safe: the reference the controller tracked (``X_ref``, or X_d without the
-    supervisor) non-finite or outside the workspace (``command_lower``/``command_upper``),
-    or the force to the plant (u, clamped to the effort limit) non-finite;
-    ``force_breaches`` the samples of the arm's true force |f_h| (before any injected fault)
-    over the hand's limit; the first protective stop; ``reversals`` the episodes of the
-    experiment's own reaction, the effort clamp (``EffortClampEpisodes``), and their start
-    times."""
-    reference = r["X_ref"] if "X_ref" in r else r["X_d"]
-    X = np.asarray(reference, float)[:, :2]
-    lower, upper = r["command_lower"], r["command_upper"]
-    ok = np.all(np.isfinite(reference), axis=1) & np.all(X >= lower, axis=1) & np.all(X <= upper, axis=1)
-    ok &= np.all(np.isfinite(r["u"]), axis=1)
-    return MeasuredTrial(
-        ok,
-        np.linalg.norm(np.asarray(r["f_h"], float), axis=1),
-        float(r.meta["force_limit_N"]),
-        FirstProtectiveStop(r),
-        [a for a, _ in EffortClampEpisodes(r)],
-        len(r["time"]),
-    )
 
 
 def FormatHmanStops(r) -> str:

@@ -1,6 +1,19 @@
 """The H-MAN path experiment's side of the protective stop: what lies between the
 SafetySupervisor (``rehab_drake.systems.safety_supervisor``) and an impedance controller that
-tracks a moving reference (``HmanStopLayer``), and the handle's workspace it checks."""
+tracks a moving reference (``HmanStopLayer``), and the handle's workspace it checks.
+
+HmanStopLayer sits on the controller's side of the seam (``diagram.py`` says why: it carries
+out, inside paper 003's loop, the stop the station's supervisor decides on). It stays here,
+the experiment's own, rather than in ``rehab_drake.systems``: it is written against this
+experiment's loop, not a published controller's ports. Its ``live`` input is the vector the
+experiment's controller assembles (``MakeHmanController``: [R, e, e_dot, u1], e against the
+learned X_d); it recomputes that controller's feed-forward (``FeedForward``: u1 = M_d Xdd +
+B_d Xdot - f, eq. 14 on the learned path); its hold moves the damping -(K_d + D) e_dot of
+AdaptiveImpedanceController's law into u1; and it turns the reference's frame with the
+controller's own PathFrame. No other experiment runs that loop: the others' supervisors
+stop a joint command, which SafetySupervisor holds itself (its ``safe_command``) or
+SoftEmergencyStop brings to rest. A second experiment running paper 003's controller would
+be the time to move it, with the loop's assembly, to ``rehab_drake.systems``."""
 
 import math
 
@@ -220,19 +233,19 @@ class HmanStopLayer(LeafSystem):
         self.DeclareVectorOutputPort(
             "guarded_force",
             4,
-            self._CalcGuarded,
+            self._calc_guarded,
             prerequisites_of_calc={ticket(self._sensed.get_index()), ticket(self._status.get_index()), xd},
         )
         self.DeclareVectorOutputPort(
             "supervised_force",
             1,
-            self._CalcSupervised,
+            self._calc_supervised,
             prerequisites_of_calc={ticket(self._sensed.get_index()), xd},
         )
         self.DeclareVectorOutputPort(
             "reference",
             4,
-            self._CalcReference,
+            self._calc_reference,
             prerequisites_of_calc={
                 self.time_ticket(),
                 xd,
@@ -242,7 +255,7 @@ class HmanStopLayer(LeafSystem):
         self.DeclareVectorOutputPort(
             "controller_inputs",
             10,
-            self._CalcControllerInputs,
+            self._calc_controller_inputs,
             prerequisites_of_calc={
                 self.time_ticket(),
                 xd,
@@ -260,19 +273,19 @@ class HmanStopLayer(LeafSystem):
                 ),
             },
         )
-        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=self._h, offset_sec=0.0, update=self._Update)
+        self.DeclarePeriodicDiscreteUpdateEvent(period_sec=self._h, offset_sec=0.0, update=self._update)
 
     # -- the force --------------------------------------------------------------------------
-    def _Good(self, f) -> bool:
+    def _good(self, f) -> bool:
         f0, f1 = f
         if not (math.isfinite(f0) and math.isfinite(f1)):
             return False
         return math.hypot(f0, f1) <= self._stop_force and max(abs(f0), abs(f1)) < self._range
 
-    def _CalcGuarded(self, context, output):
+    def _calc_guarded(self, context, output):
         f = self._sensed.Eval(context).tolist()
         mode = self._status.Eval(context)[0]
-        if self._Good(f):
+        if self._good(f):
             if mode == _RUNNING:
                 output.SetFromVector(f + f)
                 return
@@ -281,7 +294,7 @@ class HmanStopLayer(LeafSystem):
         good = context.get_discrete_state(self._state).get_value()[_GOOD : _GOOD + 2].tolist()
         output.SetFromVector(good + [math.nan, math.nan])
 
-    def _CalcSupervised(self, context, output):
+    def _calc_supervised(self, context, output):
         state = context.get_discrete_state(self._state).get_value()
         f0, f1 = self._sensed.Eval(context).tolist()
         norm = math.hypot(f0, f1)
@@ -291,13 +304,13 @@ class HmanStopLayer(LeafSystem):
             output.SetAtIndex(0, max(norm, state[_PEAK]))
 
     # -- the reference ----------------------------------------------------------------------
-    def _Blocked(self, status, desired) -> bool:
+    def _blocked(self, status, desired) -> bool:
         """The command ``desired`` outside the supervisor's window (which it does not send)."""
         w0 = self._w0
         lo0, lo1, hi0, hi1 = status[w0 : w0 + 4].tolist()
         return not (lo0 <= desired[0] <= hi0 and lo1 <= desired[1] <= hi1)
 
-    def _StopReference(self, origin, t: float):
+    def _stop_reference(self, origin, t: float):
         """(X, V, A, angle, frame rate, force to fade) of the stop that started from
         ``origin`` (the state's 11 values), at t."""
         t_s, Xs, Vs, As = origin[0], np.array(origin[1:3]), np.array(origin[3:5]), np.array(origin[5:7])
@@ -326,9 +339,9 @@ class HmanStopLayer(LeafSystem):
         fade = 1.0 - _Quintic(u)[0]
         return X, V, A, alpha + w * T * G, w * dG, np.array(origin[9:11]) * fade
 
-    def _ResumeReference(self, context, origin, status, t: float):
+    def _resume_reference(self, context, origin, status, t: float):
         """The blend from the stop (``origin``) to the live reference after a reset."""
-        Xo, Vo, Ao, alpha_o, w_o, f_o = self._StopReference(origin, t)
+        Xo, Vo, Ao, alpha_o, w_o, f_o = self._stop_reference(origin, t)
         d = self._desired.Eval(context)
         Xd, Vd, Ad = d[:2], d[2:], self._accel.Eval(context)
         # the angle from the stopped frame to the live one, continuous in t: its value at
@@ -339,7 +352,7 @@ class HmanStopLayer(LeafSystem):
         alpha_r, w_l = math.atan2(at_reset[5], at_reset[4]), live[8]
         turn = w_l * (t - t_r)
         turn += math.remainder(math.atan2(live[5], live[4]) - alpha_r - turn, 2.0 * math.pi)
-        alpha_or = self._StopReference(origin, t_r)[3]
+        alpha_or = self._stop_reference(origin, t_r)[3]
         phi = math.remainder(alpha_r - alpha_or, 2.0 * math.pi) + turn - (alpha_o - alpha_or)
         Tr = self._rest_time
         s, ds, dds = _Quintic((t - t_r) / Tr)
@@ -351,14 +364,14 @@ class HmanStopLayer(LeafSystem):
         w = w_o + s * (w_l - w_o) + ds * phi
         return np.clip(X, self._lower, self._upper), V, A, alpha, w, (f_o, s)
 
-    def _Force(self, context, fade) -> np.ndarray:
+    def _force(self, context, fade) -> np.ndarray:
         """The measured force u1 cancels: (f_o, s) -> f_o + s (guarded f - f_o)."""
         f_o, s = fade
         if s == 0.0:
             return f_o
         return f_o + s * (self.GetOutputPort("guarded_force").Eval(context)[:2] - f_o)
 
-    def _Law(self, context, X, V, A, alpha, w, f, frozen: bool):
+    def _law(self, context, X, V, A, alpha, w, f, frozen: bool):
         """The controller's inputs tracking X, V (A for the feed-forward) in the frame of
         ``alpha`` turning at ``w``; ``frozen``: e_dot = 0 and the damping moved to u1."""
         x = self._state_in.Eval(context)
@@ -368,7 +381,7 @@ class HmanStopLayer(LeafSystem):
         e_t, e_n = m0 * d0 + m1 * d1, n0 * d0 + n1 * d1
         v0, v1 = x[2] - V[0], x[3] - V[1]
         r_t, r_n = w * e_n + m0 * v0 + m1 * v1, -w * e_t + n0 * v0 + n1 * v1
-        u1 = self._m * A + self._b * V - self._Force(context, f)
+        u1 = self._m * A + self._b * V - self._force(context, f)
         if frozen:
             D = self._damping.Eval(context)
             kd0, kd1 = self._kd
@@ -378,37 +391,37 @@ class HmanStopLayer(LeafSystem):
             r_t = r_n = 0.0
         return [m0, m1, n0, n1, e_t, e_n, r_t, r_n, u1[0], u1[1], X[0], X[1], V[0], V[1]]
 
-    def _Reference(self, context, state, status, t: float):
+    def _reference(self, context, state, status, t: float):
         """(X, V, A, alpha, w, f, frozen) the controller tracks off the live loop."""
         mode = status[0]
         if mode == _RESUMING:
-            return (*self._ResumeReference(context, state[_ORIGIN : _ORIGIN + 11], status, t), False)
+            return (*self._resume_reference(context, state[_ORIGIN : _ORIGIN + 11], status, t), False)
         # a stop; latched while resuming: from where the resume stood
         origin = _NEXT if (mode == _STOPPED and state[_MODE] == _RESUMING) else _ORIGIN
-        X, V, A, alpha, w, f = self._StopReference(state[origin : origin + 11], t)
+        X, V, A, alpha, w, f = self._stop_reference(state[origin : origin + 11], t)
         return X, V, A, alpha, w, (f, 0.0), True
 
-    def _CalcControllerInputs(self, context, output):
+    def _calc_controller_inputs(self, context, output):
         status = self._status.Eval(context)
-        if status[0] == _RUNNING and not self._Blocked(status, self._desired.Eval(context)):
+        if status[0] == _RUNNING and not self._blocked(status, self._desired.Eval(context)):
             output.SetFromVector(self._live.Eval(context))
             return
         state = context.get_discrete_state(self._state).get_value()
-        ref = self._Reference(context, state, status, context.get_time())
-        output.SetFromVector(self._Law(context, *ref)[:10])
+        ref = self._reference(context, state, status, context.get_time())
+        output.SetFromVector(self._law(context, *ref)[:10])
 
-    def _CalcReference(self, context, output):
+    def _calc_reference(self, context, output):
         status = self._status.Eval(context)
         desired = self._desired.Eval(context)
-        if status[0] == _RUNNING and not self._Blocked(status, desired):
+        if status[0] == _RUNNING and not self._blocked(status, desired):
             output.SetFromVector(desired)
             return
         state = context.get_discrete_state(self._state).get_value()
-        X, V = self._Reference(context, state, status, context.get_time())[:2]
+        X, V = self._reference(context, state, status, context.get_time())[:2]
         output.SetFromVector(np.concatenate([X, V]))
 
     # -- the update -------------------------------------------------------------------------
-    def _Update(self, context, discrete_state):
+    def _update(self, context, discrete_state):
         t = context.get_time()
         # ``discrete_state`` comes in holding the current state: written in place
         x = discrete_state.get_mutable_vector(self._state).get_mutable_value()
@@ -417,7 +430,7 @@ class HmanStopLayer(LeafSystem):
         f = self._sensed.Eval(context).tolist()
         f0, f1 = f
         finite = math.isfinite(f0) and math.isfinite(f1)
-        if finite and self._Good(f):
+        if finite and self._good(f):
             x[_GOOD], x[_GOOD + 1] = f0, f1
         # the peak the supervisor reads at its checks (it has just read this sample at one)
         if int(round(t / self._h)) % self._check_every == 0:
@@ -428,14 +441,14 @@ class HmanStopLayer(LeafSystem):
             x[_PEAK] = max(x[_PEAK], math.hypot(f0, f1))
         if mode == _RUNNING:
             d = self._desired.Eval(context).tolist()
-            if not self._Blocked(status, d):  # the stop's origin: this sample's reference
+            if not self._blocked(status, d):  # the stop's origin: this sample's reference
                 a0, a1 = self._accel.Eval(context).tolist()
                 x[_ORIGIN : _ORIGIN + 11] = (t, *d, a0, a1, 0.0, math.nan, x[_GOOD], x[_GOOD + 1])
         elif mode == _RESUMING:
-            X, V, A, alpha, w, fade = self._ResumeReference(
+            X, V, A, alpha, w, fade = self._resume_reference(
                 context, x[_ORIGIN : _ORIGIN + 11].copy(), status, t
             )
-            fo = self._Force(context, fade)
+            fo = self._force(context, fade)
             x[_NEXT : _NEXT + 11] = (t, X[0], X[1], V[0], V[1], A[0], A[1], alpha, w, fo[0], fo[1])
         elif mode == _STOPPED and x[_MODE] == _RESUMING:
             x[_ORIGIN : _ORIGIN + 11] = x[_NEXT : _NEXT + 11].copy()

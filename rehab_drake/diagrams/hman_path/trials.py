@@ -11,9 +11,11 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
+from rehab_drake.common.results import Results
 from rehab_drake.diagrams.hman_path.metrics import MeasureHmanPath
 from rehab_drake.diagrams.hman_path.run import RunHmanPath
 from rehab_drake.diagrams.hman_path.scenario import MODES, HmanPathScenario, HmanTrialsParams, HumanArmParams
+from rehab_drake.diagrams.registry import ExperimentMetrics
 
 #: The per-trial averages the study compares (Figs. 10-12 show the first four), with units.
 TRIAL_METRICS = {
@@ -86,9 +88,14 @@ def TrialScenario(scenario: HmanPathScenario, mode: str, trial: int) -> HmanPath
     )
 
 
-@dc.dataclass
-class HmanTrialStudy:
-    """What ``RunHmanPathTrials`` measured.
+#: Each row's columns that are text (the others are numbers).
+_TEXT_COLUMNS = ("mode",)
+
+
+@dc.dataclass(frozen=True)
+class HmanTrialStudy(ExperimentMetrics):
+    """What the multiple-trial study measured (``MeasureHmanPathTrials``); ``results`` and
+    ``scenario`` are the study's (ExperimentMetrics).
 
     Attributes:
         rows: one dict per run (mode, trial, the user's variation ``TRIAL_FIELDS``, the
@@ -105,6 +112,17 @@ class HmanTrialStudy:
     def Values(self, metric: str, mode: str) -> np.ndarray:
         """The per-trial averages of ``metric`` in ``mode``, in trial order."""
         return np.array([row[metric] for row in self.rows if row["mode"] == mode])
+
+    def scalars(self) -> dict:
+        """What a sweep tabulates: per mode and metric the mean over the trials
+        (``<mode>_<metric>``) and per metric the ANOVA's p-value (``anova_p_<metric>``)."""
+        out = {}
+        for mode in MODES:
+            for n in TRIAL_METRICS:
+                v = self.Values(n, mode)
+                out[f"{mode}_{n}"] = float(v.mean()) if v.size else float("nan")
+        out.update({f"anova_p_{n}": float(self.anova[n]["p"]) for n in TRIAL_METRICS})
+        return out
 
     def Format(self) -> str:
         """The per-trial table, the means and standard deviations per mode, and the ANOVA."""
@@ -152,47 +170,70 @@ def Anova(groups) -> dict:
     return {"F": float(result.statistic), "p": float(result.pvalue)}
 
 
-def RunHmanPathTrials(scenario: HmanPathScenario, progress: bool = False) -> HmanTrialStudy:
-    """Runs ``scenario.trials.count`` trials in each mode (``TrialScenario``) and measures
-    them. Each run is the single experiment (``RunHmanPath``) of its own scenario."""
+def RunHmanPathTrials(scenario: HmanPathScenario, *, progress: bool = False) -> Results:
+    """Runs ``scenario.trials.count`` trials in each mode (``TrialScenario``), each the
+    single experiment (``RunHmanPath``) of its own scenario reduced to its averages as it
+    ends (a trial's logs are not kept). Returns the study's Results: one array per column
+    of the rows (``trial_<column>``: the mode, the trial, the user's variation, the
+    per-trial averages, the speed and the safety counts), ``meta["cycles"]``.
+
+    Interrupted (an exception in a system, KeyboardInterrupt, ``Terminated``), the
+    exception leaves with ``partial_results``: the finished trials' rows,
+    ``meta["incomplete"]``."""
     rows = []
-    for mode in MODES:
-        for trial in range(scenario.trials.count):
-            s = TrialScenario(scenario, mode, trial)
-            r = RunHmanPath(s, progress=progress)
-            means = MeasureHmanPath(r, s).Means()
-            h, d = s.human, s.disturbance
-            rows.append(
-                dict(
-                    mode=mode,
-                    trial=trial,
-                    stiffness_x=h.stiffness_x,
-                    stiffness_y=h.stiffness_y,
-                    period=s.period,
-                    phase=h.phase,
-                    k_d1_x=d.k_d1_x,
-                    k_d1_y=d.k_d1_y,
-                    k_d2_x=d.k_d2_x,
-                    k_d2_y=d.k_d2_y,
-                    **{n: means[n] for n in TRIAL_METRICS},
-                    realtime_factor=r.meta["realtime_factor"],
-                    learner_stops=r.meta["learner_stops"],
-                    learner_clips=r.meta["learner_clips"],
-                    gain_limits=r.meta["gain_limits"],
+    try:
+        for mode in MODES:
+            for trial in range(scenario.trials.count):
+                s = TrialScenario(scenario, mode, trial)
+                r = RunHmanPath(s, progress=progress)
+                means = MeasureHmanPath(r, s).Means()
+                h, d = s.human, s.disturbance
+                rows.append(
+                    dict(
+                        mode=mode,
+                        trial=trial,
+                        stiffness_x=h.stiffness_x,
+                        stiffness_y=h.stiffness_y,
+                        period=s.period,
+                        phase=h.phase,
+                        k_d1_x=d.k_d1_x,
+                        k_d1_y=d.k_d1_y,
+                        k_d2_x=d.k_d2_x,
+                        k_d2_y=d.k_d2_y,
+                        **{n: means[n] for n in TRIAL_METRICS},
+                        realtime_factor=r.meta["realtime_factor"],
+                        learner_stops=r.meta["learner_stops"],
+                        learner_clips=r.meta["learner_clips"],
+                        gain_limits=r.meta["gain_limits"],
+                    )
                 )
-            )
-    study = HmanTrialStudy(rows=rows, anova={}, cycles=scenario.cycles)
-    study.anova = {n: Anova([study.Values(n, mode) for mode in MODES]) for n in TRIAL_METRICS}
-    return study
+    except BaseException as e:
+        e.partial_results = _RowsResults(rows, scenario)
+        e.partial_results.meta.update(incomplete=True, error=f"{type(e).__name__}: {e}"[:500])
+        raise
+    return _RowsResults(rows, scenario)
 
 
-def RunHmanPathTrialsToFiles(scenario: HmanPathScenario, out, progress: bool = False) -> str:
-    """What ``rehab-drake simulate hman-path`` does for ``study: trials``: runs the study and
-    writes ``out/hman_path/``: ``trials.csv`` (one row per run) and Figs. 10-13. Returns the
-    table, the means and the ANOVA."""
-    from rehab_drake.diagrams.hman_path.figures import WriteHmanPathTrialFigures
+def _RowsResults(rows: list, scenario: HmanPathScenario) -> Results:
+    r = Results(meta=dict(cycles=int(scenario.cycles), study="trials", trials=len(rows)))
+    for key in rows[0] if rows else ():
+        values = [row[key] for row in rows]
+        r[f"trial_{key}"] = np.array(values, dtype="U16") if key in _TEXT_COLUMNS else np.array(values)
+    return r
 
-    out = Path(out) / "hman_path"
-    study = RunHmanPathTrials(scenario, progress=progress)
-    files = [study.WriteCsv(out / "trials.csv")] + WriteHmanPathTrialFigures(study, out)
-    return "\n".join([study.Format()] + [f"wrote {f}" for f in files])
+
+def TrialRows(r: Results) -> list:
+    """The rows (one dict per run) of a study's Results (``RunHmanPathTrials``), with plain
+    Python values."""
+    columns = [k[len("trial_") :] for k in r if k.startswith("trial_")]
+    n = len(r[f"trial_{columns[0]}"]) if columns else 0
+    return [{c: r[f"trial_{c}"][i].item() for c in columns} for i in range(n)]
+
+
+def MeasureHmanPathTrials(r: Results, scenario: HmanPathScenario) -> HmanTrialStudy:
+    """The study's metrics from its Results: the rows, the ANOVA of each per-trial average
+    across the modes, the cycles per trial."""
+    rows = TrialRows(r)
+    by_mode = {mode: [row for row in rows if row["mode"] == mode] for mode in MODES}
+    anova = {n: Anova([np.array([row[n] for row in by_mode[mode]]) for mode in MODES]) for n in TRIAL_METRICS}
+    return HmanTrialStudy(rows=rows, anova=anova, cycles=int(r.meta["cycles"]), results=r, scenario=scenario)

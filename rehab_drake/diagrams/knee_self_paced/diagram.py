@@ -1,8 +1,13 @@
-"""The diagram of one stage of the self-paced knee extension (paper 000, section IV-B, Fig. 2).
+"""The diagram of one stage of the self-paced knee extension (paper 000, section IV-B, Fig. 2):
+the robot's station and paper 000's controller, joined by port name alone
+(``rehab_drake.diagrams.seam``).
 
-plant (robot + leg) -> ForceTorqueSensor [-> SensorFaultInjector] -> RepresentativeForce
-    -> GmrZScoreGate -> ReversibleDmp [-> SafetySupervisor] -> joint PID (plant PD +
-    JointPidIntegral) -> plant
+    station:    plant (robot + leg) -> ForceTorqueSensor [-> SensorFaultInjector]
+                    -> ft_sensor.wrench
+                lower_limb_pr4.position, .velocity [-> SafetySupervisor] -> joint PID
+                    (plant PD + JointPidIntegral) -> plant
+    controller: ft_sensor.wrench -> RepresentativeForce -> GmrZScoreGate -> ReversibleDmp
+                    -> lower_limb_pr4.position, .velocity
 
 The supervisor (``scenario.safety``, on by default) watches the sensor's (possibly faulty)
 wrench and the RDMP's command; the injector (``scenario.faults``, none by default) is added
@@ -15,9 +20,14 @@ import typing
 
 import numpy as np
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, VectorLogSink
+from pydrake.systems.primitives import (
+    ConstantVectorSource,
+    Demultiplexer,
+)
 
+from rehab_drake.common.simulation import AddLoggers
 from rehab_drake.diagrams.knee_self_paced.scenario import KneeSelfPacedScenario
+from rehab_drake.diagrams.seam import AddCommandInputs, ConnectByPortName, ExportCommanded, PortNames
 from rehab_drake.diagrams.stations import AddLowerLimbPr4Station, AddSensorForceArrow
 from rehab_drake.learning import fit_rdmp
 from rehab_drake.models.lower_limb_pr4.exercises import KneeExtensionPath
@@ -33,7 +43,9 @@ from rehab_drake.systems.safety_supervisor import (
 
 @dc.dataclass
 class KneeSelfPacedDiagram:
-    """What ``MakeKneeSelfPacedDiagram`` built: the diagram, its parts and its loggers."""
+    """What ``MakeKneeSelfPacedDiagram`` built: the diagram of the station and the
+    controller joined by port name, their parts and every logger (the station's and the
+    controller's, by signal name)."""
 
     diagram: object
     station: object
@@ -41,6 +53,149 @@ class KneeSelfPacedDiagram:
     gate: typing.Optional[GmrZScoreGate]
     loggers: dict
     supervisor: typing.Optional[SafetySupervisor] = None
+    station_diagram: object = None
+    controller_diagram: object = None
+
+
+@dc.dataclass
+class KneeStation:
+    """What ``MakeKneeStation`` built: the station's Diagram, its parts (``Station``) and the
+    supervisor (None when off), and its loggers by signal name: ``wrench`` (the sensor's true
+    reading), ``plant_state``, with a patient whose attempts vary ``leg_attempt``, with the
+    supervisor ``safety`` (and ``safe_command``), with faults ``sensed_wrench``."""
+
+    diagram: object
+    parts: object
+    supervisor: typing.Optional[SafetySupervisor]
+    loggers: dict
+    ports: PortNames
+
+
+def MakeKneeStation(
+    scenario: KneeSelfPacedScenario,
+    leg_params,
+    meshcat=None,
+    emergency_button_time: typing.Optional[float] = None,
+    log_safe_command: bool = False,
+) -> KneeStation:
+    """The knee experiment's station (``rehab_drake.diagrams.seam``): the 3UPS+RPU and the
+    leg ``leg_params`` (``AddLowerLimbPr4Station``), the boot's force/torque sensor with the
+    scenario's faults, the SafetySupervisor (``scenario.safety``) between the command and
+    the joint PID (plant PD + JointPidIntegral), and the scripted emergency button.
+
+    Inputs ``lower_limb_pr4.position`` and ``.velocity`` (the joint command, actuator
+    order); outputs ``ft_sensor.wrench`` (the sensed wrench, faults and all),
+    ``lower_limb_pr4.position_commanded`` ([q; q_dot] the joint control got),
+    ``lower_limb_pr4.state_estimated`` and, with the supervisor, ``safety.status``. With
+    ``meshcat``, the robot, the leg, the force arrow and the supervisor's light are drawn."""
+    b = DiagramBuilder()
+    names = PortNames("lower_limb_pr4")
+    station = AddLowerLimbPr4Station(
+        b,
+        plant_config=scenario.plant_config,
+        leg_params=leg_params,
+        sensor_params=scenario.sensor,
+    )
+    plant = station.plant
+    n = len(plant.GetJointActuatorIndices(station.robot))
+    position, velocity = AddCommandInputs(b, names, n)
+    # the sensor's reading as its consumers get it: with the scenario's faults, if any
+    sensed = AddSensorFaults(
+        b,
+        station.sensor.GetOutputPort("wrench"),
+        scenario.faults,
+        scenario.sensor.time_step,
+        scenario.random_seed,
+    )
+    supervisor = None
+    if scenario.safety.enabled:
+        supervisor = _AddSupervisor(b, scenario, station, sensed, position, velocity, emergency_button_time)
+        split = b.AddNamedSystem("safe_command_split", Demultiplexer([n, n]))
+        b.Connect(supervisor.GetOutputPort("safe_command"), split.get_input_port())
+        position, velocity = split.get_output_port(0), split.get_output_port(1)
+        b.ExportOutput(supervisor.GetOutputPort("status"), names.status)
+    elif emergency_button_time is not None:
+        raise ValueError("emergency_button_time needs the supervisor (safety.enabled)")
+    AddJointPid(b, plant, station.robot, position, velocity, scenario.pid)
+    b.ExportOutput(sensed, names.wrench)
+    ExportCommanded(b, names, position, velocity)
+    b.ExportOutput(plant.get_state_output_port(station.robot), names.state_estimated)
+    ports = {"wrench": station.sensor.GetOutputPort("wrench"), "plant_state": plant.get_state_output_port()}
+    torques = station.limb_systems.get("passive_torques")
+    if torques is not None and torques.HasOutputPort("attempt_state"):
+        ports["leg_attempt"] = torques.GetOutputPort("attempt_state")
+    if supervisor is not None:
+        if log_safe_command:
+            ports["safe_command"] = supervisor.GetOutputPort("safe_command")
+        ports["safety"] = supervisor.GetOutputPort("status")
+    if scenario.faults:
+        ports["sensed_wrench"] = sensed
+    loggers = AddLoggers(b, ports, scenario.rdmp.time_step)
+    if meshcat is not None:
+        from rehab_drake.common.visualization import ApplyVisualization
+
+        # the robot, the leg and the seated patient (the station's), the force on the
+        # boot's sensor as an arrow (its scale in the legend), the camera framing them
+        ApplyVisualization(b, meshcat, scenario.visualization, plant, station.scene_graph, station.drawings)
+        AddSensorForceArrow(b, meshcat, station, scenario.visualization.publish_period)
+        if supervisor is not None:
+            AddSafetyStatusDisplay(
+                b,
+                meshcat,
+                supervisor,
+                _LightPosition(station),
+                scenario.visualization.publish_period,
+                radius=0.025,
+            )
+        station.FrameCamera(meshcat)
+    diagram = b.Build()
+    diagram.set_name("station")
+    return KneeStation(diagram, station, supervisor, loggers, names)
+
+
+@dc.dataclass
+class KneeController:
+    """What ``MakeKneeController`` built: the controller's Diagram, the RDMP, the gate (None
+    in stage 1) and its loggers by signal name (``phase``, ``q_ref``, ``nu``; with the gate
+    ``z``, ``expected_force``, ``gate_faults``)."""
+
+    diagram: object
+    dmp: ReversibleDmp
+    gate: typing.Optional[GmrZScoreGate]
+    loggers: dict
+
+
+def MakeKneeController(
+    scenario: KneeSelfPacedScenario, stage: str, rdmp_model, gmr, leg_params, names: PortNames
+) -> KneeController:
+    """Paper 000's controller (Fig. 2) for one stage: RepresentativeForce of the sensed
+    wrench (with the leg's lengths ``leg_params.l_eq``) -> GmrZScoreGate (stage 3; stage 1
+    runs at nu = 1) -> ReversibleDmp. Input ``<sensor>.wrench``; outputs
+    ``<robot>.position`` and ``<robot>.velocity`` (``names``), the joint command."""
+    b = DiagramBuilder()
+    dmp = b.AddNamedSystem("rdmp", ReversibleDmp(rdmp_model, scenario.rdmp))
+    force = b.AddNamedSystem("representative_force", RepresentativeForce(*leg_params.l_eq))
+    b.ExportInput(force.GetInputPort("wrench"), names.wrench)
+    gate = None
+    if stage == "reproduction":
+        gate = b.AddNamedSystem("gate", GmrZScoreGate(gmr, scenario.gate))
+        b.Connect(dmp.GetOutputPort("phase"), gate.GetInputPort("phase"))
+        b.Connect(force.GetOutputPort("force"), gate.GetInputPort("force"))
+        nu = gate.GetOutputPort("relative_velocity")
+    else:
+        nu = b.AddNamedSystem("nominal_velocity", ConstantVectorSource([1.0])).get_output_port()
+    b.Connect(nu, dmp.GetInputPort("relative_velocity"))
+    b.ExportOutput(dmp.GetOutputPort("position"), names.position)
+    b.ExportOutput(dmp.GetOutputPort("velocity"), names.velocity)
+    ports = {"phase": dmp.GetOutputPort("phase"), "q_ref": dmp.GetOutputPort("position"), "nu": nu}
+    if gate is not None:
+        ports["z"] = gate.GetOutputPort("z_score")
+        ports["expected_force"] = gate.GetOutputPort("expected_force")
+        ports["gate_faults"] = gate.GetOutputPort("fault_count")
+    loggers = AddLoggers(b, ports, scenario.rdmp.time_step)
+    diagram = b.Build()
+    diagram.set_name("controller")
+    return KneeController(diagram, dmp, gate, loggers)
 
 
 def MakeKneeSelfPacedDiagram(
@@ -53,7 +208,8 @@ def MakeKneeSelfPacedDiagram(
     emergency_button_time: typing.Optional[float] = None,
     log_safe_command: bool = False,
 ):
-    """Builds one stage's diagram.
+    """Builds one stage's diagram: the station (``MakeKneeStation``) and the controller
+    (``MakeKneeController``) joined by port name alone (``ConnectByPortName``).
 
     Args:
         scenario: the experiment (copied, never changed).
@@ -76,88 +232,23 @@ def MakeKneeSelfPacedDiagram(
     scenario = copy.deepcopy(scenario)
     impaired = (stage == "reproduction") if impaired is None else bool(impaired)
     leg_params = dc.replace(scenario.leg, impaired=impaired)
+    station = MakeKneeStation(scenario, leg_params, meshcat, emergency_button_time, log_safe_command)
+    controller = MakeKneeController(scenario, stage, rdmp_model, gmr, leg_params, station.ports)
     b = DiagramBuilder()
-    station = AddLowerLimbPr4Station(
-        b,
-        plant_config=scenario.plant_config,
-        leg_params=leg_params,
-        sensor_params=scenario.sensor,
+    b.AddSystem(station.diagram)
+    b.AddSystem(controller.diagram)
+    ConnectByPortName(b, station.diagram, controller.diagram)
+    loggers = {**controller.loggers, **station.loggers}
+    return KneeSelfPacedDiagram(
+        b.Build(),
+        station.parts,
+        controller.dmp,
+        controller.gate,
+        loggers,
+        station.supervisor,
+        station.diagram,
+        controller.diagram,
     )
-    plant = station.plant
-    dmp = b.AddNamedSystem("rdmp", ReversibleDmp(rdmp_model, scenario.rdmp))
-    # the sensor's reading as its consumers get it: with the scenario's faults, if any
-    sensed = AddSensorFaults(
-        b,
-        station.sensor.GetOutputPort("wrench"),
-        scenario.faults,
-        scenario.sensor.time_step,
-        scenario.random_seed,
-    )
-    position, velocity = dmp.GetOutputPort("position"), dmp.GetOutputPort("velocity")
-    supervisor = None
-    if scenario.safety.enabled:
-        supervisor = _AddSupervisor(b, scenario, station, sensed, position, velocity, emergency_button_time)
-        n = position.size()
-        split = b.AddNamedSystem("safe_command_split", Demultiplexer([n, n]))
-        b.Connect(supervisor.GetOutputPort("safe_command"), split.get_input_port())
-        position, velocity = split.get_output_port(0), split.get_output_port(1)
-    elif emergency_button_time is not None:
-        raise ValueError("emergency_button_time needs the supervisor (safety.enabled)")
-    AddJointPid(b, plant, station.robot, position, velocity, scenario.pid)
-    force = b.AddNamedSystem("representative_force", RepresentativeForce(*leg_params.l_eq))
-    b.Connect(sensed, force.GetInputPort("wrench"))
-    gate = None
-    if stage == "reproduction":
-        gate = b.AddNamedSystem("gate", GmrZScoreGate(gmr, scenario.gate))
-        b.Connect(dmp.GetOutputPort("phase"), gate.GetInputPort("phase"))
-        b.Connect(force.GetOutputPort("force"), gate.GetInputPort("force"))
-        nu = gate.GetOutputPort("relative_velocity")
-    else:
-        nu = b.AddNamedSystem("nominal_velocity", ConstantVectorSource([1.0])).get_output_port()
-    b.Connect(nu, dmp.GetInputPort("relative_velocity"))
-    period = scenario.rdmp.time_step
-    ports = {
-        "phase": dmp.GetOutputPort("phase"),
-        "q_ref": dmp.GetOutputPort("position"),
-        "nu": nu,
-        "wrench": station.sensor.GetOutputPort("wrench"),
-        "plant_state": plant.get_state_output_port(),
-    }
-    torques = station.limb_systems.get("passive_torques")
-    if torques is not None and torques.HasOutputPort("attempt_state"):
-        ports["leg_attempt"] = torques.GetOutputPort("attempt_state")
-    if gate is not None:
-        ports["z"] = gate.GetOutputPort("z_score")
-        ports["expected_force"] = gate.GetOutputPort("expected_force")
-        ports["gate_faults"] = gate.GetOutputPort("fault_count")
-    if supervisor is not None:
-        if log_safe_command:
-            ports["safe_command"] = supervisor.GetOutputPort("safe_command")
-        ports["safety"] = supervisor.GetOutputPort("status")
-    if scenario.faults:
-        ports["sensed_wrench"] = sensed
-    loggers = {}
-    for name, port in ports.items():
-        loggers[name] = b.AddNamedSystem(f"log_{name}", VectorLogSink(port.size(), period))
-        b.Connect(port, loggers[name].get_input_port())
-    if meshcat is not None:
-        from rehab_drake.common.visualization import ApplyVisualization
-
-        # the robot, the leg and the seated patient (the station's), the force on the
-        # boot's sensor as an arrow (its scale in the legend), the camera framing them
-        ApplyVisualization(b, meshcat, scenario.visualization, plant, station.scene_graph, station.drawings)
-        AddSensorForceArrow(b, meshcat, station, scenario.visualization.publish_period)
-        if supervisor is not None:
-            AddSafetyStatusDisplay(
-                b,
-                meshcat,
-                supervisor,
-                _LightPosition(station),
-                scenario.visualization.publish_period,
-                radius=0.025,
-            )
-        station.FrameCamera(meshcat)
-    return KneeSelfPacedDiagram(b.Build(), station, dmp, gate, loggers, supervisor)
 
 
 def KneeCommandLimits(scenario: KneeSelfPacedScenario, station):

@@ -252,9 +252,13 @@ def WriteSelfPacedFigures(
     ]
 
 
-def WriteKneeSelfPacedFigures(r, gmr, out) -> list:
-    """Figs. 5-8 of paper 000 drawn from the run, as PNG files under ``out``."""
+def WriteKneeSelfPacedFigures(r, metrics, out) -> list:
+    """Figs. 5-8 of paper 000 drawn from the run ``r`` (stage 2's GMR from its ``gmr_*``), as
+    PNG files under ``out`` (the experiment's ``write_figures``; ``metrics`` are not needed)."""
+    from rehab_drake.diagrams.knee_self_paced.run import KneeGmr
+
     out = Path(out)
+    gmr = KneeGmr(r)
     n_t = r.demo_pose.shape[1]
     fig5 = SaveFigure(
         PlotFig5Tracking(r.demo_time, r.path_pose[:n_t], r.demo_pose[0]), out / "fig5_tracking.png"

@@ -19,7 +19,7 @@ import dataclasses as dc
 
 import numpy as np
 
-from rehab_drake.diagrams.faults import FirstProtectiveStop, MeasuredTrial
+from rehab_drake.diagrams.registry import ExperimentMetrics
 
 
 def CountReversals(nu) -> int:
@@ -95,8 +95,9 @@ def TransitionTimes(t, nu, low: float = -0.95, high: float = 0.95):
 
 
 @dc.dataclass(frozen=True)
-class KneeSelfPacedMetrics:
-    """Figures read from a run (SI; angles in degrees).
+class KneeSelfPacedMetrics(ExperimentMetrics):
+    """Figures read from a run (SI; angles in degrees); ``results`` and ``scenario`` are the
+    run's (ExperimentMetrics).
 
     tracking_rms, tracking_max: [X_m, Z_m] error of the platform against the reference
         over all demonstrations (m).
@@ -146,10 +147,35 @@ class KneeSelfPacedMetrics:
 
     def __post_init__(self):
         for f in dc.fields(self):
-            object.__setattr__(self, f.name, PlainValue(getattr(self, f.name)))
+            if f.name not in ("results", "scenario"):
+                object.__setattr__(self, f.name, PlainValue(getattr(self, f.name)))
 
     def __str__(self) -> str:
         return FormatMetrics(self)
+
+    def scalars(self) -> dict:
+        """What a sweep tabulates per run: ``check_reversals`` (the healthy check's
+        reversals through the gate, -1 without the check), ``reversals`` and ``attempts``
+        of stage 3, the tracking RMS per axis, ``nan_signals`` as a count, and the other
+        plain numbers."""
+        return dict(
+            check_reversals=int(self.check_reversals),
+            check_max_abs_z=float(self.check_max_abs_z),
+            reversals=int(self.reversals),
+            exceedances=int(self.exceedances),
+            attempts=int(self.attempts),
+            forward_passes=int(self.forward_passes),
+            peak_z=float(self.peak_z),
+            knee_min_deg=float(self.knee_min_deg),
+            knee_overshoot_deg=float(self.knee_overshoot_deg),
+            completed=bool(self.completed),
+            completion_time=float(self.completion_time),
+            demo_spread=float(self.demo_spread),
+            tracking_rms_x=float(self.tracking_rms[0]),
+            tracking_rms_z=float(self.tracking_rms[1]),
+            max_gap=float(self.max_gap),
+            nan_signals=len(self.nan_signals),
+        )
 
 
 def PlainValue(value):
@@ -173,14 +199,16 @@ def FormatMetrics(metrics) -> str:
             return "(" + ", ".join(text(x) for x in v) + ")"
         return str(v)
 
-    width = max(len(f.name) for f in dc.fields(metrics))
+    fields = [f for f in dc.fields(metrics) if f.repr]
+    width = max(len(f.name) for f in fields)
     lines = [type(metrics).__name__]
-    lines += [f"  {f.name:<{width}}  {text(getattr(metrics, f.name))}" for f in dc.fields(metrics)]
+    lines += [f"  {f.name:<{width}}  {text(getattr(metrics, f.name))}" for f in fields]
     return "\n".join(lines)
 
 
-def MeasureKneeSelfPaced(r) -> KneeSelfPacedMetrics:
-    """The metrics of a ``RunKneeSelfPaced`` results object."""
+def MeasureKneeSelfPaced(r, scenario=None) -> KneeSelfPacedMetrics:
+    """The metrics of a ``RunKneeSelfPaced`` results object (``scenario``: the one it ran,
+    kept with the metrics; everything measured comes from ``r`` and its meta)."""
     n_t = r.demo_pose.shape[1]
     err = r.demo_pose[:, :, :2] - r.path_pose[None, :n_t, :2]
     falls, rises = TransitionTimes(r.time, r.nu)
@@ -220,11 +248,15 @@ def MeasureKneeSelfPaced(r) -> KneeSelfPacedMetrics:
         completion_time=float(r.time[done[0]]) if done.size else float("nan"),
         max_gap=float(max(np.max(r.demo_gap), np.max(r.gap), np.max(r.check_gap) if has_check else 0.0)),
         nan_signals=tuple(r.has_nan()),
+        results=r,
+        scenario=scenario,
     )
 
 
-def FormatKneeSelfPacedSummary(r, m: KneeSelfPacedMetrics, files) -> str:
-    """A one-screen summary of a run: stage times, tracking, reversals, peak z, files."""
+def FormatKneeSelfPacedSummary(m: KneeSelfPacedMetrics) -> str:
+    """A one-screen summary of a run (the experiment's ``summary``): stage times, tracking,
+    reversals, peak z, the protective stop."""
+    r = m.results
     meta = r.meta
     demo_s = meta["demo_duration"]
     n = r.demo_force.shape[0]
@@ -283,8 +315,6 @@ def FormatKneeSelfPacedSummary(r, m: KneeSelfPacedMetrics, files) -> str:
         )
     elif "safety_enabled" in meta:
         lines.append("  protective stop: supervisor off (safety.enabled: false)")
-    for f in files:
-        lines.append(f"  wrote {f}")
     return "\n".join(lines)
 
 
@@ -313,25 +343,3 @@ def KneeForceOnLimb(wrench) -> np.ndarray:
     with the body region's limit."""
     w = np.asarray(wrench, float)
     return np.linalg.norm(w[..., 3:6], axis=-1)
-
-
-def MeasureKneeFaultTrial(r) -> dict:
-    """The fault matrix's measures of a ``RunKneeFaultTrial`` results object (see
-    ``FaultHooks.measure``): commands sent to the plant (the supervisor's ``safe_command``,
-    or the RDMP's command without it) that are non-finite or outside the command limits;
-    samples of the true force (the sensor's reading before the injected fault) over the
-    region's limit; the first protective stop."""
-
-    sent = r.safe_command[:, :4] if "safe_command" in r else r.q_ref
-    lower, upper = r.command_lower, r.command_upper
-    ok = np.all(np.isfinite(sent), axis=1) & np.all(sent >= lower, axis=1) & np.all(sent <= upper, axis=1)
-    force = KneeForceOnLimb(r.wrench)
-    return MeasuredTrial(
-        ok,
-        force,
-        float(r.meta["force_limit_N"]),
-        FirstProtectiveStop(r),
-        ReversalTimes(r.time, r.nu) if "nu" in r else [],
-        len(r.time),
-        reversals=CountReversals(r.nu) if "nu" in r else None,
-    )

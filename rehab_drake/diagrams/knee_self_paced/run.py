@@ -1,10 +1,10 @@
 """Runs the self-paced knee extension (paper 000, section IV-B): stage 1's healthy
 demonstrations, stage 2's GMR fit, the healthy check and stage 3 with the impaired leg
-(``RunKneeSelfPaced``), and the command line's run to files (``RunKneeSelfPacedToFiles``)."""
+(``RunKneeSelfPaced``, the experiment's ``run``); ``SimulateKneeTrial`` runs one trial of a
+built stage (the fault matrix's trials use it too)."""
 
 import dataclasses as dc
 import time
-from pathlib import Path
 
 import numpy as np
 from pydrake.common import RandomGenerator
@@ -32,7 +32,7 @@ from rehab_drake.models.lower_limb_pr4.kinematics import (
 from rehab_drake.systems.force_sensing import RepresentativeForceOf
 
 
-def _simulate(
+def SimulateKneeTrial(
     built: KneeSelfPacedDiagram, duration, tone, seed, progress, simulator_config, meshcat=None, fps=30.0
 ):
     """Runs one trial from the leg's static posture under ``tone``, its sensor noise drawn
@@ -116,13 +116,17 @@ def _robot_signals(station, plant_states):
     return PoseFromTransform(X_WP), gaps, legs
 
 
-def RunKneeSelfPaced(scenario: KneeSelfPacedScenario = None, meshcat=None, progress: bool = False):
-    """Runs stages 1-3 (and the healthy check); returns (results, gmr, rdmp_model).
+def RunKneeSelfPaced(
+    scenario: KneeSelfPacedScenario = None, *, meshcat=None, progress: bool = False
+) -> Results:
+    """Runs stages 1-3 (and the healthy check); returns their Results (``results.save(path)``
+    writes the .npz).
 
-    ``results`` (a Results; ``results.save(path)`` writes the .npz) holds every logged
-    signal: ``demo_*`` arrays of shape (n, T, ...) for stage 1, ``check_*`` for the healthy
-    run through the gate, and the stage-3 signals without prefix; ``meta`` holds the stage
-    wall times and the safety counts. With ``meshcat``, stage 3 is recorded (call
+    The Results hold every logged signal: ``demo_*`` arrays of shape (n, T, ...) for stage
+    1, ``check_*`` for the healthy run through the gate, and the stage-3 signals without
+    prefix; stage 2's GMR as ``gmr_weights``, ``gmr_means``, ``gmr_covariances``
+    (``KneeGmr(results)`` rebuilds it); ``meta`` holds the stage wall times and the safety
+    counts. With ``meshcat``, stage 3 is recorded (call
     ``SaveRecording`` after). With the supervisor (``scenario.safety``), stage 3 adds
     ``safety`` (its ``status`` per sample, SafetySupervisor.STATUS_FIELDS first); with
     faults, ``sensed_wrench`` (the wrench as the gate and the supervisor got it).
@@ -185,7 +189,7 @@ def _RunStages(scenario, meshcat, progress, r: Results, state: dict):
     def run(built, duration, tone, trial, label, **kwargs):
         stage = next(v for key, v in stage_of.items() if label.startswith(key))
         state["label"] = (stage, trial)
-        logs, wall, c = _simulate(
+        logs, wall, c = SimulateKneeTrial(
             built,
             duration,
             tone,
@@ -228,6 +232,8 @@ def _RunStages(scenario, meshcat, progress, r: Results, state: dict):
         random_state=scenario.leg.patient_seed,
     )
     r.meta.update(wall_stage1=wall1, wall_stage2=time.perf_counter() - start)
+    for key, value in gmr.to_arrays().items():
+        r[f"gmr_{key}"] = value
     # -- healthy check: a sixth healthy trial through the gate -----------------------------
     trial = scenario.n_demonstrations
     if scenario.healthy_check:
@@ -281,169 +287,11 @@ def _RunStages(scenario, meshcat, progress, r: Results, state: dict):
         alpha_x=rdmp_model.alpha_x,
         tau=rdmp_model.duration,
     )
-    return r, gmr, rdmp_model
-
-
-def RunKneeSelfPacedToFiles(
-    scenario: KneeSelfPacedScenario, out, record: bool = True, progress: bool = False
-):
-    """What ``rehab-drake simulate knee-self-paced`` does: runs the experiment and writes
-    ``out/knee_self_paced/``: ``results.npz``, Figs. 5-8 and, when ``record``, the stage-3
-    meshcat recording. Returns the one-screen summary.
-
-    Interrupted (an exception, or Ctrl-C), it still writes ``results.npz`` with what was
-    logged (``meta["incomplete"]``; no figures: they need the finished stages), then re-raises;
-    the exception's ``written`` lists the files."""
-    from rehab_drake.common.visualization import MakeMeshcat, SaveRecording
-    from rehab_drake.diagrams.knee_self_paced.figures import WriteKneeSelfPacedFigures
-    from rehab_drake.diagrams.knee_self_paced.metrics import FormatKneeSelfPacedSummary, MeasureKneeSelfPaced
-
-    out = Path(out) / "knee_self_paced"
-    meshcat = MakeMeshcat() if record else None
-    try:
-        r, gmr, _ = RunKneeSelfPaced(scenario, meshcat=meshcat, progress=progress)
-    except BaseException as e:
-        partial = getattr(e, "partial_results", None)
-        if partial is not None:
-            e.written = [partial.save(out / "results.npz")]
-        raise
-    files = [r.save(out / "results.npz")]
-    files += WriteKneeSelfPacedFigures(r, gmr, out)
-    if meshcat is not None:
-        files.append(SaveRecording(meshcat, out / "stage3_recording.html"))
-    return FormatKneeSelfPacedSummary(r, MeasureKneeSelfPaced(r), files)
-
-
-# -- the fault matrix (issue 12; rehab_drake.diagrams.faults) ----------------------------------
-#: The short version's stage 3: the first reversal (about 10.8 s) and the backward motion.
-FAULT_TRIAL_DURATION = 16.0
-
-
-def KneeFaultScenario(scenario: KneeSelfPacedScenario, faults) -> KneeSelfPacedScenario:
-    """The fault matrix's short version of ``scenario``: stage 3 only (``FAULT_TRIAL_DURATION``
-    s, no healthy check), with ``faults`` injected."""
-    duration = min(scenario.stage3_duration, FAULT_TRIAL_DURATION)
-    return dc.replace(scenario, faults=tuple(faults), stage3_duration=duration, healthy_check=False)
-
-
-def PrepareKneeFaultTrials(scenario: KneeSelfPacedScenario):
-    """What every row of the fault matrix shares: the RDMP and the GMR of stage 2 from the
-    scenario's healthy demonstrations (stage 1, without faults). Returns (rdmp, gmr)."""
-    clean = dc.replace(scenario, faults=())
-    t_path, _, _, rdmp_model = FitKneeRdmp(clean, LowerLimbPr4Kinematics())
-    built = MakeKneeSelfPacedDiagram(clean, "demonstration", rdmp_model)
-    quiet = Progress("", 1.0, False)
-    demos = [
-        _simulate(
-            built, t_path[-1], clean.leg.trial_tone(k), clean.random_seed + k, quiet, clean.simulator_config
-        )[0]
-        for k in range(clean.n_demonstrations)
-    ]
-    T = min(len(d["time"]) for d in demos)
-    gmr = fit_gmr(
-        np.array([d["phase"][:T, 0] for d in demos]),
-        np.array([d["force"][:T, 0] for d in demos]),
-        n_components=clean.n_components,
-        random_state=clean.leg.patient_seed,
-    )
-    return rdmp_model, gmr
-
-
-def RunKneeFaultTrial(scenario: KneeSelfPacedScenario, prepared, emergency_button_time=None) -> Results:
-    """Stage 3 of ``scenario`` (its faults injected) from ``prepared`` (PrepareKneeFaultTrials),
-    headless. Returns its Results: the stage-3 signals as ``RunKneeSelfPaced`` names them
-    (``time``, ``phase``, ``nu``, ``z``, ``force``, ``wrench`` (the sensor's true reading),
-    ``q_ref``, with the supervisor ``safety`` and ``safe_command``, with faults
-    ``sensed_wrench``), the command limits ``command_lower``/``command_upper`` and
-    ``meta["logged_samples"]``. An exception in a system ends the run early: what was logged
-    is returned with ``meta["incomplete"]`` and ``meta["error"]``."""
-    rdmp_model, gmr = prepared
-    built = MakeKneeSelfPacedDiagram(
-        scenario,
-        "reproduction",
-        rdmp_model,
-        gmr,
-        impaired=True,
-        emergency_button_time=emergency_button_time,
-        log_safe_command=True,
-    )
-    tone = dc.replace(scenario.leg, impaired=True).trial_tone()
-    r = Results()
-    try:
-        logs = _simulate(
-            built,
-            scenario.stage3_duration,
-            tone,
-            scenario.random_seed + scenario.n_demonstrations + 1,
-            Progress("", 1.0, False),
-            scenario.simulator_config,
-        )[0]
-    except Exception as e:  # noqa: BLE001 - a fault's outcome, recorded
-        logs = getattr(e, "partial_logs", None)
-        if logs is None:
-            raise
-        r.meta.update(incomplete=True, error=f"{type(e).__name__}: {e}"[:500])
-    for name, value in logs.items():
-        value = np.asarray(value)
-        r[name] = value[:, 0] if value.ndim == 2 and value.shape[1] == 1 else value
-    from rehab_drake.diagrams.knee_self_paced.diagram import KneeCommandLimits
-
-    r["command_lower"], r["command_upper"] = KneeCommandLimits(scenario, built.station)
-    r.meta.update(
-        logged_samples=int(len(logs["time"])),
-        duration=float(scenario.stage3_duration),
-        force_limit_N=scenario.safety.limit,
-        safety_enabled=scenario.safety.enabled,
-    )
     return r
 
 
-def KneeSensorFault(fault_type: str, onset: float):
-    """The fault of each type the knee's force/torque sensor gets in the matrix (wrench
-    channels [Mx, My, Mz, Fx, Fy, Fz]): NaN for 0.5 s, a 2 s dropout, stuck at 0 for 2 s
-    (every channel), a 300 N spike on Fz for 50 ms, the forces clipped at 10 N for 3 s (a
-    sensor whose range is too small for the task), a bias drifting at 100 N/s on Fz for
-    5 s, and a 1 s burst of 30 N (3 N m) noise."""
-    from rehab_drake.systems.fault_injection import FaultRow
+def KneeGmr(r: Results):
+    """Stage 2's GMR (a GmrModel) from a run's Results (``gmr_*``, see ``RunKneeSelfPaced``)."""
+    from rehab_drake.learning.gmr import GmrModel
 
-    forces = (3, 4, 5)
-    table = {
-        "nan": dict(duration=0.5),
-        "dropout": dict(duration=2.0),
-        "stuck": dict(duration=2.0, magnitude=0.0),
-        "spike": dict(duration=0.05, magnitude=300.0, channels=(5,)),
-        "saturation": dict(duration=3.0, magnitude=10.0, channels=forces),
-        "bias_drift": dict(duration=5.0, magnitude=100.0, channels=(5,)),
-        "noise_burst": (
-            dict(duration=1.0, magnitude=30.0, channels=forces),
-            dict(duration=1.0, magnitude=3.0, channels=(0, 1, 2)),
-        ),
-    }
-    return FaultRow(fault_type, onset, table)
-
-
-def KneeFaultOnsets(r) -> list:
-    """Onsets from a fault-free short run: 3 s (the extension, before any abnormal force),
-    the first reversal (nu crossing zero downwards: the robot stops and turns back; 8 s if
-    there is none) and 2.5 s after it (moving backward)."""
-    nu = np.asarray(r.nu, float)
-    down = np.flatnonzero((nu[:-1] >= 0) & (nu[1:] < 0))
-    reversal = float(r.time[down[0] + 1]) if down.size else 8.0
-    end = float(r.time[-1])
-    return [3.0, round(reversal, 2), round(min(reversal + 2.5, end - 1.0), 2)]
-
-
-def KneeFaultHooks():
-    """The knee experiment's FaultHooks (``rehab-drake faults knee-self-paced``)."""
-    from rehab_drake.diagrams.knee_self_paced.metrics import MeasureKneeFaultTrial
-    from rehab_drake.diagrams.registry import FaultHooks
-
-    return FaultHooks(
-        prepare=PrepareKneeFaultTrials,
-        short_scenario=KneeFaultScenario,
-        run=RunKneeFaultTrial,
-        measure=MeasureKneeFaultTrial,
-        fault=KneeSensorFault,
-        onsets=KneeFaultOnsets,
-        bad_parameter="safety: {stop_fraction: 1.5}",
-    )
+    return GmrModel.from_arrays(r["gmr_weights"], r["gmr_means"], r["gmr_covariances"])

@@ -11,7 +11,15 @@ from rehab_drake.diagrams.synthetic_self_paced.diagram import (
     FitSyntheticSelfPacedModels,
     MakeSyntheticSelfPacedDiagram,
 )
-from rehab_drake.diagrams.synthetic_self_paced.run import RunSyntheticSelfPaced, RunSyntheticSelfPacedToFiles
+from rehab_drake.diagrams.synthetic_self_paced.metrics import (
+    FormatSyntheticSelfPacedSummary,
+    MeasureSyntheticSelfPaced,
+    SyntheticSelfPacedMetrics,
+)
+from rehab_drake.diagrams.synthetic_self_paced.run import (
+    RunSyntheticSelfPaced,
+    WriteSyntheticSelfPacedFigures,
+)
 from rehab_drake.diagrams.synthetic_self_paced.scenario import (
     SCENARIO_FILE,
     LoadSyntheticSelfPacedScenario,
@@ -21,17 +29,31 @@ from rehab_drake.diagrams.synthetic_self_paced.scenario import (
 __all__ = [
     "SCENARIO_FILE",
     "FitSyntheticSelfPacedModels",
+    "FormatSyntheticSelfPacedSummary",
     "LoadSyntheticSelfPacedScenario",
     "MakeSyntheticSelfPacedDiagram",
+    "MeasureSyntheticSelfPaced",
     "RunSyntheticSelfPaced",
-    "RunSyntheticSelfPacedToFiles",
+    "SyntheticSelfPacedMetrics",
     "SyntheticSelfPacedScenario",
+    "WriteSyntheticSelfPacedFigures",
 ]
+
+
+def _NeverRecorded(scenario) -> bool:
+    """No robot: nothing to show, so nothing to record."""
+    return False
+
 
 EXPERIMENT = Experiment(
     name="synthetic-self-paced",
-    summary="paper 000's RDMP and gate against a synthetic limb, no robot (seconds)",
+    title="paper 000's RDMP and gate against a synthetic limb, no robot (seconds)",
     scenario_file=SCENARIO_FILE,
     loader=LoadSyntheticSelfPacedScenario,
-    main=RunSyntheticSelfPacedToFiles,
+    run=RunSyntheticSelfPaced,
+    measure=MeasureSyntheticSelfPaced,
+    write_figures=WriteSyntheticSelfPacedFigures,
+    summary=FormatSyntheticSelfPacedSummary,
+    folder="synthetic_self_paced",
+    records=_NeverRecorded,
 )

@@ -1,5 +1,5 @@
-"""Runs the self-paced systems against the synthetic limb (``RunSyntheticSelfPaced``) and
-the command line's run to files (``RunSyntheticSelfPacedToFiles``)."""
+"""Runs the self-paced systems against the synthetic limb (``RunSyntheticSelfPaced``, the
+experiment's ``run``) and draws its figures (``WriteSyntheticSelfPacedFigures``)."""
 
 import time
 from pathlib import Path
@@ -7,6 +7,7 @@ from pathlib import Path
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from rehab_drake.common.results import Results
+from rehab_drake.common.simulation import SimulateTo
 from rehab_drake.diagrams.synthetic_self_paced.diagram import (
     FitSyntheticSelfPacedModels,
     MakeSyntheticSelfPacedDiagram,
@@ -17,45 +18,63 @@ from rehab_drake.diagrams.synthetic_self_paced.scenario import (
 )
 
 
-def RunSyntheticSelfPaced(scenario: SyntheticSelfPacedScenario = None):
-    """Runs the three stages; returns (results, gmr) with every logged signal in results."""
+def RunSyntheticSelfPaced(
+    scenario: SyntheticSelfPacedScenario = None, *, meshcat=None, progress: bool = False
+) -> Results:
+    """Runs the three stages; returns the Results: every logged signal, the demonstrations
+    (``demo_*``) and stage 2's GMR (``gmr_weights``, ``gmr_means``, ``gmr_covariances``).
+    There is no robot, so nothing to show or record (``meshcat`` is accepted and unused).
+
+    Interrupted (an exception in a system, KeyboardInterrupt, ``Terminated``), the
+    exception leaves with ``partial_results``: the demonstrations, the GMR and the logged
+    samples so far, ``meta["incomplete"]``."""
     scenario = LoadSyntheticSelfPacedScenario() if scenario is None else scenario
+    start = time.perf_counter()
     rdmp_model, gmr, demo = FitSyntheticSelfPacedModels(scenario)
     diagram, loggers = MakeSyntheticSelfPacedDiagram(scenario, rdmp_model, gmr)
     simulator = Simulator(diagram)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
-    simulator.AdvanceTo(scenario.duration)
-    ctx = simulator.get_context()
     results = Results(meta=dict(z_lim=scenario.gate.z_lim, duration=scenario.duration, x_f=rdmp_model.xf))
     results["demo_time"] = demo["time"]
     results["demo_phase"] = demo["phase"]
     results["demo_force"] = demo["force"]
+    for key, value in gmr.to_arrays().items():
+        results[f"gmr_{key}"] = value
+    try:
+        SimulateTo(simulator, scenario.duration, "impaired synthetic limb", progress)
+    except BaseException as e:
+        _Logs(results, loggers, simulator.get_context())
+        results.meta.update(incomplete=True, error=f"{type(e).__name__}: {e}"[:500])
+        e.partial_results = results
+        raise
+    _Logs(results, loggers, simulator.get_context())
+    results["mu"] = results["expected_force"][:, 0]
+    results["sigma"] = results["expected_force"][:, 1]
+    results.meta["wall_s"] = time.perf_counter() - start
+    return results
+
+
+def _Logs(results: Results, loggers: dict, context) -> None:
     for name, logger in loggers.items():
-        log = logger.FindLog(ctx)
+        log = logger.FindLog(context)
         results["time"] = log.sample_times()
         data = log.data()
         results[name] = data[0] if data.shape[0] == 1 else data.T
-    results["mu"] = results["expected_force"][:, 0]
-    results["sigma"] = results["expected_force"][:, 1]
-    return results, gmr
 
 
-def RunSyntheticSelfPacedToFiles(
-    scenario: SyntheticSelfPacedScenario, out, record: bool = False, progress: bool = False
-):
-    """What ``rehab-drake simulate synthetic-self-paced`` does: runs it and writes
-    ``out/synthetic_self_paced/``: ``results.npz`` and Figs. 6-8. There is no robot, so
-    nothing to record (``record`` and ``progress`` are accepted and ignored). Returns the
-    summary."""
+def WriteSyntheticSelfPacedFigures(r: Results, metrics, out) -> list:
+    """Figs. 6-8 of the run under ``out`` (the experiment's ``write_figures``), drawn as the
+    knee's are (``WriteSelfPacedFigures``)."""
     from rehab_drake.diagrams.knee_self_paced.figures import WriteSelfPacedFigures
-    from rehab_drake.diagrams.synthetic_self_paced.metrics import FormatSyntheticSelfPacedSummary
+    from rehab_drake.learning.gmr import GmrModel
 
-    out = Path(out) / "synthetic_self_paced"
-    start = time.perf_counter()
-    r, gmr = RunSyntheticSelfPaced(scenario)
-    wall = time.perf_counter() - start
-    files = [r.save(out / "results.npz")]
-    files += WriteSelfPacedFigures(
-        r, gmr, out, scenario.gate.z_lim, one_sided=scenario.gate.one_sided, alpha_x=scenario.rdmp.alpha_x
+    scenario = metrics.scenario
+    gmr = GmrModel.from_arrays(r.gmr_weights, r.gmr_means, r.gmr_covariances)
+    return WriteSelfPacedFigures(
+        r,
+        gmr,
+        Path(out),
+        scenario.gate.z_lim,
+        one_sided=scenario.gate.one_sided,
+        alpha_x=scenario.rdmp.alpha_x,
     )
-    return FormatSyntheticSelfPacedSummary(r, scenario, wall, files)
