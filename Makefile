@@ -5,8 +5,8 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.rehab_drake_installed
 OUT ?= out
 
-# The suite on two workers (pytest-xdist), each test file on one worker so a module's shared
-# fixtures (a fault matrix, a whole run) are computed once.
+# The suite on two workers (pytest-xdist); tests/conftest.py groups the tests that share a
+# module's expensive fixture (a fault matrix, a whole run) on one worker.
 PYTEST_WORKERS ?= 2
 
 .PHONY: demo test test-fast lint bench clean
@@ -21,11 +21,11 @@ demo: $(STAMP)
 	MPLBACKEND=Agg $(VENV)/bin/rehab-drake demo --out $(OUT)
 
 test: $(STAMP)
-	MPLBACKEND=Agg $(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadfile
+	MPLBACKEND=Agg $(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadgroup
 
 # the edit-test loop: everything but the end-to-end runs (tests marked slow)
 test-fast: $(STAMP)
-	MPLBACKEND=Agg $(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadfile -m "not slow"
+	MPLBACKEND=Agg $(PY) -m pytest -q -n $(PYTEST_WORKERS) --dist loadgroup -m "not slow"
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check rehab_drake tests benchmarks

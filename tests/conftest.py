@@ -1,8 +1,15 @@
-"""Headless test set-up: matplotlib without a display; the end-to-end tests marked ``slow``.
+"""Headless test set-up: matplotlib without a display; the end-to-end tests marked ``slow``;
+the tests grouped for pytest-xdist.
 
 ``make test-fast`` (``pytest -m "not slow"``) runs everything but the modules below, which
 run whole experiments (scenarios, fault matrices, sweeps, interrupted processes,
-notebooks); CI and ``make test`` run them all."""
+notebooks); CI and ``make test`` run them all.
+
+``make test`` runs on two workers with ``--dist loadgroup``: the tests of a module that
+shares an expensive module-scoped fixture (a whole run, a fault matrix) stay on one worker
+(its ``xdist_group``), so the fixture is computed once; the tests of ``FREE_MODULES``, each
+an independent run, and each experiment's fault matrix (``test_fault_matrices``' ``matrix``
+parameter) are spread over the workers."""
 
 import os
 
@@ -36,7 +43,17 @@ SLOW_MODULES = {
 }
 
 
+#: The modules whose tests share no module-scoped fixture: each test may run on any worker.
+FREE_MODULES = {"test_baseline", "test_interrupt", "test_notebooks"}
+
+
 def pytest_collection_modifyitems(config, items):
     for item in items:
-        if item.path.stem in SLOW_MODULES:
+        stem = item.path.stem
+        if stem in SLOW_MODULES:
             item.add_marker(pytest.mark.slow)
+        params = getattr(getattr(item, "callspec", None), "params", {})
+        if stem in FREE_MODULES or (stem == "test_fault_matrices" and "matrix" not in params):
+            continue
+        group = f"{stem}:{params['matrix']}" if stem == "test_fault_matrices" else stem
+        item.add_marker(pytest.mark.xdist_group(group))

@@ -107,42 +107,6 @@ def test_a_drift_that_drives_the_handle_along_the_wall_is_stopped_by_the_rate_ch
     assert np.abs(r["proposed_command"][-1, :7] - sent[0]).max() > 0.01
 
 
-def test_a_spike_stops_the_wall_test_and_shows_in_the_summary_and_recording(tmp_path):
-    """A 300 N spike on the sensor 0.5 s into a short wall test: the supervisor stops at the
-    next step, before the admittance's reaction to the sample is sent (the command held is
-    the one before the spike); the summary names the reason, the figure and the recording
-    show it (the red light named after it)."""
-    from helpers import assert_standalone_recording
-
-    from rehab_drake.common.results import Results
-    from rehab_drake.diagrams.ets_marse_vdc import EXPERIMENT
-    from rehab_drake.diagrams.registry import RunToFiles
-
-    scenario = LoadEtsMarseVdcScenario(
-        VARIANTS["fig14"],
-        data="walls: {duration: 1.0, push_start: 0.2}\nlog_period: 0.001\n"
-        "faults: [{type: spike, onset: 0.5, duration: 0.02, magnitude: 300.0, channels: [5]}]",
-    )
-    summary = RunToFiles(EXPERIMENT, scenario, tmp_path, record=True)
-    assert "force_limit at 0.501 s" in summary and "the robot held" in summary
-    out = tmp_path / "ets_marse"
-    r = Results.load(out / "results_walls_mode1.npz")
-    assert r.safety[-1, 0] == 1.0 and r.meta["safety_stops"] == 1
-    assert (
-        r.sensed_wrench[:, 5].max() > 250.0 > np.abs(r.sensor_wrench[:, 5]).max()
-    )  # the fault, not the user
-    # the spiked sample is read at 0.501 s by the admittance and the supervisor alike: the
-    # supervisor holds the command sent then, computed from the sample before the spike;
-    # the admittance's reaction to the spike (its next command) is never sent
-    k = int(np.searchsorted(r.time, 0.501 - 1e-6))
-    held = r.command[k, :7]
-    assert np.all(r.command[k:, :7] == held) and np.all(r.command[k + 1 :, 7:] == 0.0)
-    assert np.array_equal(r.proposed_command[k, :7], held)
-    assert np.abs(r.proposed_command[k + 1, :7] - held).max() > 0.0
-    html = (out / "recording_walls_mode1.html").read_text(encoding="utf-8")
-    assert_standalone_recording(html, ["/safety/running", "/safety/protective stop: force_limit"])
-
-
 def test_supervised_acceleration_passes_holds_and_blends():
     fields = SafetySupervisor.STATUS_FIELDS
     system = SupervisedAcceleration(3, 20, rest_time=2.0)

@@ -38,6 +38,7 @@ class Expect:
         stop_count: the supervisor's stops in that run (the fault acts in every stage).
         sensed: the logged signal of the sensed reading and its channel the spike is on.
         stop_variant: the packaged scenario file of that run (None: the default one).
+        stop_extra: a check of the experiment's own on that run's Results (or None).
         extra: a check of the experiment's own on a fault type's row (or None).
     """
 
@@ -56,6 +57,7 @@ class Expect:
     stop_count: int
     sensed: tuple
     stop_variant: typing.Optional[str] = None
+    stop_extra: typing.Optional[typing.Callable] = None
     extra: typing.Optional[typing.Callable] = None
 
 
@@ -67,6 +69,20 @@ def _AnklePacedSaturation(r):
     and the force rises toward the limit."""
     assert r["first_reversal_s"] is None or r["first_reversal_s"] > r["stop_time_s"], r
     assert r["max_force_N"] > 0.8 * r["limit_N"], r
+
+
+def _EtsHeldCommand(r):
+    """The spiked sample is read at 0.501 s by the admittance and the supervisor alike: the
+    supervisor holds the command sent then, computed from the sample before the spike; the
+    admittance's reaction to the spike (its next command) is never sent."""
+    import numpy as np
+
+    assert r.sensed_wrench[:, 5].max() > 250.0 > np.abs(r.sensor_wrench[:, 5]).max()  # not the user
+    k = int(np.searchsorted(r.time, 0.501 - 1e-6))
+    held = r.command[k, :7]
+    assert np.all(r.command[k:, :7] == held) and np.all(r.command[k + 1 :, 7:] == 0.0)
+    assert np.array_equal(r.proposed_command[k, :7], held)
+    assert np.abs(r.proposed_command[k + 1, :7] - held).max() > 0.0
 
 
 #: Each experiment's expectations. The stop times follow from the supervisor's checks: a
@@ -190,6 +206,7 @@ EXPECT = {
         stop_count=1,
         sensed=("sensed_wrench", 5),
         stop_variant="ets_marse_vdc_wall_mode1.yaml",
+        stop_extra=_EtsHeldCommand,
     ),
     # four cycles; the onset mid cycle 3, the learning under way. Clipped at 1 N the reading
     # stands still (stale); a 100 N/s bias is a force the learner takes for the user's: at
@@ -278,9 +295,10 @@ def test_no_fault_runs_free_and_the_emergency_button_stops(matrix):
     assert bad["protective_stop"] == "rejected_at_load" and e.bad_field in bad["note"]
 
 
-@pytest.mark.parametrize("name", list(EXPECT))
+@pytest.mark.parametrize("name", ["knee-self-paced", "hman-path"])
 def test_the_command_line_writes_the_json(tmp_path, capsys, monkeypatch, name):
-    """``rehab-drake faults`` end to end, its matrix cut to one fault type and one onset."""
+    """``rehab-drake faults`` end to end, its matrix cut to one fault type and one onset (the
+    command line is the same for every experiment: two of them, a leg and an arm)."""
     import rehab_drake.diagrams.faults as faults
 
     e = EXPECT[name]
@@ -315,5 +333,7 @@ def test_a_stop_shows_in_the_summary_and_the_recording(tmp_path, name):
     assert r["safety"][-1, 0] == 1.0 and r.meta["safety_stops"] == e.stop_count
     signal, channel = e.sensed
     assert r[signal][:, channel].max() > 250.0  # the fault, not the limb
+    if e.stop_extra is not None:
+        e.stop_extra(r)
     html = (tmp_path / e.recording_file).read_text(encoding="utf-8")
     assert_standalone_recording(html, ["/safety/running", "/safety/protective stop: force_limit"])

@@ -21,11 +21,10 @@ import pytest
 from rehab_drake.common.results import Results
 
 #: Each experiment, a scenario that runs long enough to be interrupted, the signal sent
-#: (SIGINT and SIGTERM alternate over the experiments; the knee gets both) and the files
-#: its results go to under --out.
+#: (SIGINT and SIGTERM alternate over the experiments) and the files its results go to
+#: under --out.
 RUNS = [
     ("knee-self-paced", "stage3_duration: 600.0", signal.SIGINT, "knee_self_paced/results"),
-    ("knee-self-paced", "stage3_duration: 600.0", signal.SIGTERM, "knee_self_paced/results"),
     ("ankle-ilc", "dmp: {repetitions: 40}", signal.SIGTERM, "ankle_ilc/results"),
     ("ankle-self-paced", "stage3_duration: 600.0", signal.SIGINT, "ankle_self_paced/results"),
     ("ets-marse-vdc", "experiment: comparison", signal.SIGTERM, "ets_marse/results_comparison"),

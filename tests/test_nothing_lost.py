@@ -30,7 +30,7 @@ def test_save_is_atomic(tmp_path, monkeypatch):
 
 def test_an_exception_in_a_system_saves_the_logs_so_far(tmp_path, monkeypatch):
     """The supervisor raises 2 s into stage 3: the file holds stage 1 and stage 3 so far."""
-    import rehab_drake.diagrams.knee_self_paced.diagram as knee_diagram
+    import rehab_drake.systems.safety_supervisor as supervisor_module
     from rehab_drake.systems.safety_supervisor import SafetySupervisor
 
     stage3_start = 2 * 2152  # two 21.51 s demonstrations, one update per 10 ms
@@ -44,7 +44,7 @@ def test_an_exception_in_a_system_saves_the_logs_so_far(tmp_path, monkeypatch):
                 raise RuntimeError("a system failed")
             super()._update(context, discrete_state)
 
-    monkeypatch.setattr(knee_diagram, "SafetySupervisor", Failing)
+    monkeypatch.setattr(supervisor_module, "SafetySupervisor", Failing)  # what AddWrenchSupervisor builds
     with pytest.raises(RuntimeError, match="a system failed"):
         main(
             [

@@ -89,13 +89,13 @@ def AddLoggers(builder, ports: dict, period: float) -> dict:
 
 
 def SimulateTo(
-    simulator, end: float, label: str, progress: bool = False, meshcat=None, fps: float = 30.0
+    simulator, end: float, label: str = "", progress=False, meshcat=None, fps: float = 30.0
 ) -> float:
     """Initializes ``simulator`` and advances it to ``end`` s, one simulated second at a time
-    with a progress bar (``label``, on stderr when ``progress``), recording ``meshcat`` at
-    ``fps`` when given. Returns the wall time, s."""
+    with a progress bar (``progress``: a Progress, or a bool: on stderr when True, named
+    ``label``), recording ``meshcat`` at ``fps`` when given. Returns the wall time, s."""
     root = simulator.get_context()
-    bar = Progress(label, end, progress)
+    bar = progress if isinstance(progress, Progress) else Progress(label, end, progress)
     if meshcat is not None:
         meshcat.StartRecording(frames_per_second=fps, set_visualizations_while_recording=False)
     start = time.perf_counter()

@@ -26,7 +26,9 @@ from pathlib import Path
 import numpy as np
 
 from rehab_drake.common.results import Results
-from rehab_drake.systems.fault_injection import FAULT_TYPES
+from rehab_drake.systems import (
+    FAULT_TYPES,
+)
 
 __all__ = [
     "FAULT_RECORD_FIELDS",
@@ -60,7 +62,7 @@ def FirstProtectiveStop(r, event_time: bool = False):
     logged supervisor ``status``, ``r["safety"]``: mode 1 = stopped), or (None, None) when
     there is none or nothing was logged. The time is the row's logged time, or with
     ``event_time`` the supervisor's own time of the stop (its ``event_time`` field)."""
-    from rehab_drake.systems.safety_supervisor import SafetySupervisor, StopReason
+    from rehab_drake.systems import SafetySupervisor, StopReason
 
     if "safety" not in r or not len(r["safety"]):
         return None, None
@@ -72,6 +74,30 @@ def FirstProtectiveStop(r, event_time: bool = False):
     k = stopped[0]
     reason = StopReason(int(status[k, fields.index("reason")])).label
     return reason, float(status[k, fields.index("event_time")] if event_time else r["time"][k])
+
+
+def RunOrPartial(run, *args, **kwargs):
+    """``run(*args, **kwargs)``'s Results, or, when an exception in a system ends the run
+    early (a fault's outcome, recorded), the ``partial_results`` it left with (what was
+    logged, ``meta["incomplete"]``, ``meta["error"]``); an exception without them is raised."""
+    try:
+        return run(*args, **kwargs)
+    except Exception as e:  # noqa: BLE001 - a fault's outcome, recorded
+        partial = getattr(e, "partial_results", None)
+        if partial is None:
+            raise
+        return partial
+
+
+def CommandsSafe(sent, lower, upper, *finite) -> np.ndarray:
+    """Per logged sample (rows of ``sent``, the command the plant got), whether it was safe:
+    finite and within [``lower``, ``upper``] on every entry, and every array of ``finite``
+    (e.g. the command's rate, the force sent on) finite in that row too."""
+    sent = np.asarray(sent, float)
+    ok = np.all(np.isfinite(sent), axis=1) & np.all(sent >= lower, axis=1) & np.all(sent <= upper, axis=1)
+    for values in finite:
+        ok &= np.all(np.isfinite(np.asarray(values, float)), axis=1)
+    return ok
 
 
 def MeasuredTrial(

@@ -40,7 +40,9 @@ from rehab_drake.models.ankle_3prs.exercises import WorkspaceTrajectory
 from rehab_drake.models.ets_marse.exercises import TABLE2_POINTS, MakeSquareJointTrajectory
 from rehab_drake.models.hman.exercises import CirclePoints, CircleTrajectory
 from rehab_drake.models.lower_limb_pr4.exercises import KneePathJointTrajectory
-from rehab_drake.systems.force_sensing import ForceTorqueSensorParams
+from rehab_drake.systems import (
+    ForceTorqueSensorParams,
+)
 
 _GREEN = Rgba(0.1, 0.7, 0.2, 1.0)
 _TARGET = Rgba(0.1, 0.7, 0.2, 0.25)

@@ -72,7 +72,10 @@ from rehab_drake.models.lower_limb_pr4.kinematics import (
     LowerLimbPr4Kinematics,
     SetLowerLimbPr4DefaultPose,
 )
-from rehab_drake.systems.force_sensing import AddForceTorqueSensor, ForceTorqueSensorParams
+from rehab_drake.systems import (
+    AddForceTorqueSensor,
+    ForceTorqueSensorParams,
+)
 
 #: The discrete solver of each robot's default plant: SAP for the closed chains, Drake's
 #: default (lagged) for the serial arms; with no contact all SAP-based ones move alike.
@@ -505,6 +508,34 @@ __all__ = [
     "DefaultPlantConfig",
     "Station",
 ]
+
+
+def AddStationScene(
+    builder,
+    meshcat,
+    station: Station,
+    config,
+    supervisor=None,
+    light_position=None,
+    light_radius: float = 0.025,
+    drawings=(),
+) -> None:
+    """A station's meshcat scene (every experiment's): the robot, the limb, the seated
+    patient and the station's moving drawings (``ApplyVisualization`` with ``config``, a
+    VisualizationConfig), each callable of ``drawings`` (``drawing(builder, meshcat)``: an
+    experiment's own, e.g. a force arrow, a wall), the ``supervisor``'s light at
+    ``light_position`` when there is a supervisor, and the camera framing the station."""
+    from rehab_drake.common.visualization import ApplyVisualization
+    from rehab_drake.systems import AddSafetyStatusDisplay
+
+    ApplyVisualization(builder, meshcat, config, station.plant, station.scene_graph, station.drawings)
+    for drawing in drawings:
+        drawing(builder, meshcat)
+    if supervisor is not None:
+        AddSafetyStatusDisplay(
+            builder, meshcat, supervisor, light_position, config.publish_period, radius=light_radius
+        )
+    station.FrameCamera(meshcat)
 
 
 def AddSensorForceArrow(builder, meshcat, station: Station, publish_period: float) -> None:

@@ -20,7 +20,13 @@ from rehab_drake.systems.adaptive_impedance import (
 from rehab_drake.systems.canonical import CanonicalSystem, PhaseStep, phase_stop_nu
 from rehab_drake.systems.dmp import PhaseStoppingDmp, PhaseStoppingDmpParams
 from rehab_drake.systems.emergency_stop import SoftEmergencyStop, SoftEmergencyStopParams
-from rehab_drake.systems.fault_injection import FAULT_TYPES, AddSensorFaults, SensorFault, SensorFaultInjector
+from rehab_drake.systems.fault_injection import (
+    FAULT_TYPES,
+    AddSensorFaults,
+    FaultRow,
+    SensorFault,
+    SensorFaultInjector,
+)
 from rehab_drake.systems.force_profile import DesiredForceProfile, DesiredForceProfile_
 from rehab_drake.systems.force_sensing import (
     AddForceTorqueSensor,
@@ -28,6 +34,7 @@ from rehab_drake.systems.force_sensing import (
     ForceTorqueSensorParams,
     RepresentativeForce,
     RepresentativeForce_,
+    RepresentativeForceOf,
     SensorTare,
     WeldWrench,
 )
@@ -40,6 +47,7 @@ from rehab_drake.systems.joint_control import (
     AddJointPid,
     Ankle3PrsJointControlParams,
     CalcJointTrackingStatistics,
+    JointGains,
     JointPidIntegral,
     JointPidParams,
     JointTrackingStatistics,
@@ -53,6 +61,9 @@ from rehab_drake.systems.path_learner import (
 from rehab_drake.systems.rdmp import RdmpParams, ReversibleDmp
 from rehab_drake.systems.safety_supervisor import (
     BODY_REGION_LIMITS,
+    AddSafetyButtons,
+    AddSafetyStatusDisplay,
+    AddWrenchSupervisor,
     SafetySupervisor,
     SafetySupervisorParams,
     StopReason,
@@ -60,7 +71,15 @@ from rehab_drake.systems.safety_supervisor import (
 from rehab_drake.systems.supervised_acceleration import SupervisedAcceleration
 from rehab_drake.systems.task_wrench import TaskWrench
 from rehab_drake.systems.vdc import TrueParameters, VdcParams, VirtualDecompositionController
-from rehab_drake.systems.virtual_wall import VirtualWall, VirtualWalls, VirtualWallsParams
+from rehab_drake.systems.virtual_wall import (
+    PHASE_FREE,
+    PHASE_RETURNING,
+    PHASE_STOPPED,
+    PHASE_WAITING,
+    VirtualWall,
+    VirtualWalls,
+    VirtualWallsParams,
+)
 from rehab_drake.systems.workspace_command import Ankle3PrsWorkspaceCommand, Ankle3PrsWorkspaceCommandParams
 
 __all__ = [
@@ -68,12 +87,19 @@ __all__ = [
     "FAULT_TYPES",
     "PAPER_001_TABLE2",
     "PAPER_003_DESIRED_FORCES",
+    "PHASE_FREE",
+    "PHASE_RETURNING",
+    "PHASE_STOPPED",
+    "PHASE_WAITING",
     "AdaptiveImpedanceController",
     "AdaptiveImpedanceParams",
     "AddAnkle3PrsJointControl",
     "AddForceTorqueSensor",
     "AddJointPid",
+    "AddSafetyButtons",
+    "AddSafetyStatusDisplay",
     "AddSensorFaults",
+    "AddWrenchSupervisor",
     "Ankle3PrsJointControlParams",
     "Ankle3PrsWorkspaceCommand",
     "Ankle3PrsWorkspaceCommandParams",
@@ -82,6 +108,7 @@ __all__ = [
     "CirclePath",
     "DesiredForceProfile",
     "DesiredForceProfile_",
+    "FaultRow",
     "ForceTorqueSensor",
     "ForceTorqueSensorParams",
     "GateParams",
@@ -90,6 +117,7 @@ __all__ = [
     "IlcOffsetParams",
     "JointAdmittance",
     "JointAdmittanceParams",
+    "JointGains",
     "JointPidIntegral",
     "JointPidParams",
     "JointTrackingStatistics",
@@ -102,6 +130,7 @@ __all__ = [
     "PhaseStoppingDmpParams",
     "RdmpParams",
     "RepresentativeForce",
+    "RepresentativeForceOf",
     "RepresentativeForce_",
     "ReversibleDmp",
     "SafetySupervisor",

@@ -24,6 +24,7 @@ __all__ = [
     "BODY_REGION_LIMITS",
     "AddSafetyButtons",
     "AddSafetyStatusDisplay",
+    "AddWrenchSupervisor",
     "SafetyStatusDisplay",
     "SafetySupervisor",
     "SafetySupervisorParams",
@@ -645,3 +646,45 @@ def AddSafetyButtons(
     builder.Connect(button.get_output_port(), supervisor.GetInputPort("button"))
     builder.Connect(reset.get_output_port(), supervisor.GetInputPort("reset"))
     return button, reset
+
+
+def AddWrenchSupervisor(
+    builder,
+    params: SafetySupervisorParams,
+    lower,
+    upper,
+    wrench,
+    position,
+    velocity,
+    emergency_button_time: typing.Optional[float] = None,
+    rest=None,
+    button_name: str = "emergency_button",
+) -> SafetySupervisor:
+    """A SafetySupervisor (``safety_supervisor``) on a joint command (the ``position`` and
+    ``velocity`` output ports), kept within [``lower``, ``upper``], watching a force/torque
+    sensor's ``wrench`` (SpatialForce order: its force part's norm against the region's
+    limit, the whole sample's finiteness, range and freshness), with the scripted buttons
+    (``AddSafetyButtons``: pressed at ``emergency_button_time`` s, named ``button_name``).
+    With ``rest`` (joint space) a stop brings the command there, and the supervisor holds
+    it before its first update; without, a stop holds the command where it was. Returns
+    the supervisor, whose ``safe_command`` is [q; q_dot]."""
+    kwargs = {} if rest is None else dict(rest=rest, initial_command=rest)
+    supervisor = builder.AddNamedSystem(
+        "safety_supervisor",
+        SafetySupervisor(
+            params,
+            lower,
+            upper,
+            force_size=6,
+            sample_size=6,
+            force_indices=(3, 4, 5),
+            with_velocity=True,
+            **kwargs,
+        ),
+    )
+    builder.Connect(wrench, supervisor.GetInputPort("force"))
+    builder.Connect(wrench, supervisor.GetInputPort("sample"))
+    builder.Connect(position, supervisor.GetInputPort("command"))
+    builder.Connect(velocity, supervisor.GetInputPort("command_velocity"))
+    AddSafetyButtons(builder, supervisor, emergency_button_time, button_name=button_name)
+    return supervisor

@@ -42,25 +42,23 @@ from pydrake.trajectories import PiecewisePolynomial
 from rehab_drake.common.simulation import AddLoggers
 from rehab_drake.diagrams.ankle_ilc.scenario import AnkleIlcScenario
 from rehab_drake.diagrams.seam import AddCommandInputs, ConnectByPortName, ExportCommanded, PortNames
-from rehab_drake.diagrams.stations import AddAnkle3PrsStation
+from rehab_drake.diagrams.stations import AddAnkle3PrsStation, AddStationScene
 from rehab_drake.learning import fit_dmp
 from rehab_drake.models.ankle_3prs.exercises import RepetitionPoses
 from rehab_drake.models.ankle_3prs.kinematics import SENSOR_WELD, Ankle3PrsKinematics
 from rehab_drake.systems import (
     AddAnkle3PrsJointControl,
+    AddForceTorqueSensor,
+    AddSensorFaults,
+    AddWrenchSupervisor,
+    Ankle3PrsWorkspaceCommand,
     DesiredForceProfile,
     IlcOffsetMemory,
     PhaseStoppingDmp,
+    SafetySupervisor,
+    SensorFaultInjector,
     SoftEmergencyStop,
 )
-from rehab_drake.systems.fault_injection import AddSensorFaults, SensorFaultInjector
-from rehab_drake.systems.force_sensing import AddForceTorqueSensor
-from rehab_drake.systems.safety_supervisor import (
-    AddSafetyButtons,
-    AddSafetyStatusDisplay,
-    SafetySupervisor,
-)
-from rehab_drake.systems.workspace_command import Ankle3PrsWorkspaceCommand
 
 #: The force per degree of freedom [f_z, m_beta, m_gamma] that the robot exerts on the
 #: patient, from the sensor's wrench on the robot in SpatialForce order [tau_x, tau_y, tau_z,
@@ -184,21 +182,7 @@ def MakeAnkleIlcStation(
         ports["sensed_wrench"] = wrench
     loggers = AddLoggers(b, ports, scenario.dmp.time_step)
     if meshcat is not None:
-        from rehab_drake.common.visualization import ApplyVisualization
-
-        ApplyVisualization(
-            b, meshcat, scenario.visualization, station.plant, station.scene_graph, station.drawings
-        )
-        if supervisor is not None:
-            AddSafetyStatusDisplay(
-                b,
-                meshcat,
-                supervisor,
-                _LightPosition(station),
-                scenario.visualization.publish_period,
-                radius=0.025,
-            )
-        station.FrameCamera(meshcat)
+        AddStationScene(b, meshcat, station, scenario.visualization, supervisor, _LightPosition(station))
     diagram = b.Build()
     diagram.set_name("station")
     return diagram, station, supervisor, injector, loggers, names
@@ -396,26 +380,18 @@ def _AddSupervisor(b, scenario, station, wrench, position, velocity, rest, emerg
     the soft stop's rest pose ``rest`` (joint space) to come to on a stop; before its first
     update it holds the robot's home (the same pose)."""
     lower, upper = AnkleCommandLimits(scenario, station)
-    supervisor = b.AddNamedSystem(
-        "safety_supervisor",
-        SafetySupervisor(
-            scenario.safety,
-            lower,
-            upper,
-            force_size=6,
-            sample_size=6,
-            force_indices=(3, 4, 5),
-            with_velocity=True,
-            rest=rest,
-            initial_command=rest,
-        ),
+    return AddWrenchSupervisor(
+        b,
+        scenario.safety,
+        lower,
+        upper,
+        wrench,
+        position,
+        velocity,
+        emergency_button_time,
+        rest=rest,
+        button_name="protective_stop_button",
     )
-    b.Connect(wrench, supervisor.GetInputPort("force"))
-    b.Connect(wrench, supervisor.GetInputPort("sample"))
-    b.Connect(position, supervisor.GetInputPort("command"))
-    b.Connect(velocity, supervisor.GetInputPort("command_velocity"))
-    AddSafetyButtons(b, supervisor, emergency_button_time, button_name="protective_stop_button")
-    return supervisor
 
 
 def _LightPosition(station):

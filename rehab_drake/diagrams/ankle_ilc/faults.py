@@ -12,9 +12,11 @@ from rehab_drake.diagrams.ankle_ilc.diagram import FitAnkleExerciseDmp
 from rehab_drake.diagrams.ankle_ilc.metrics import AnkleForceOnLimb, PhaseStops
 from rehab_drake.diagrams.ankle_ilc.run import RunAnkleIlc
 from rehab_drake.diagrams.ankle_ilc.scenario import AnkleIlcScenario
-from rehab_drake.diagrams.faults import FirstProtectiveStop, MeasuredTrial
+from rehab_drake.diagrams.faults import CommandsSafe, FirstProtectiveStop, MeasuredTrial, RunOrPartial
 from rehab_drake.diagrams.registry import FaultHooks
-from rehab_drake.systems.fault_injection import FaultRow
+from rehab_drake.systems import (
+    FaultRow,
+)
 
 #: Repetitions of the short version: the first adapts (its force passes the threshold, eq.
 #: 15 holds the phase), the second runs with the offset learned from it.
@@ -40,14 +42,13 @@ def RunAnkleIlcFaultTrial(scenario: AnkleIlcScenario, prepared, emergency_button
     Results of ``RunAnkleIlc`` with ``meta["logged_samples"]`` and ``meta["duration"]`` (the
     simulated time). An exception in a system ends the run early: what was logged is
     returned with ``meta["incomplete"]`` and ``meta["error"]``."""
-    try:
-        r = RunAnkleIlc(
-            scenario, dmp_model=prepared, emergency_button_time=emergency_button_time, fault_logs=True
-        )
-    except Exception as e:  # noqa: BLE001 - a fault's outcome, recorded
-        r = getattr(e, "partial_results", None)
-        if r is None:
-            raise
+    r = RunOrPartial(
+        RunAnkleIlc,
+        scenario,
+        dmp_model=prepared,
+        emergency_button_time=emergency_button_time,
+        fault_logs=True,
+    )
     r.meta.update(logged_samples=int(len(r["time"])), duration=float(r.meta["simulated_s"]))
     return r
 
@@ -99,12 +100,7 @@ def MeasureAnkleIlcFaultTrial(r) -> dict:
     else:
         sent, rate = r.joint_command, np.zeros_like(r.joint_command)
     lower, upper = r.command_lower, r.command_upper
-    ok = (
-        np.all(np.isfinite(sent), axis=1)
-        & np.all(np.isfinite(rate), axis=1)
-        & np.all(sent >= lower, axis=1)
-        & np.all(sent <= upper, axis=1)
-    )
+    ok = CommandsSafe(sent, lower, upper, rate)
     force = AnkleForceOnLimb(r.contact_wrench if "contact_wrench" in r else r.wrench)
     force = force[np.asarray(r.time) >= float(r.meta.get("tare_end_s", 0.0)) - 1e-9]
     return MeasuredTrial(

@@ -16,7 +16,9 @@ from rehab_drake.diagrams.ankle_ilc.diagram import (
 )
 from rehab_drake.diagrams.ankle_ilc.scenario import AnkleIlcScenario, LoadAnkleIlcScenario
 from rehab_drake.models.ankle_3prs.kinematics import PRISMATIC_JOINTS, PlatformPoseFromPlant
-from rehab_drake.systems.safety_supervisor import StopReason
+from rehab_drake.systems import (
+    StopReason,
+)
 
 #: s the run goes on after the ramp to rest of a protective stop (``safety.rest_time``)
 #: before it ends: the stop is latched, so it ends the session.

@@ -23,12 +23,12 @@ from rehab_drake.limbs.foot import FootParams
 from rehab_drake.systems import (
     Ankle3PrsJointControlParams,
     ForceTorqueSensorParams,
+    IlcOffsetParams,
     PhaseStoppingDmpParams,
+    SafetySupervisorParams,
+    SensorFault,
     SoftEmergencyStopParams,
 )
-from rehab_drake.systems.fault_injection import SensorFault
-from rehab_drake.systems.ilc import IlcOffsetParams
-from rehab_drake.systems.safety_supervisor import SafetySupervisorParams
 
 HERE = Path(__file__).resolve().parent
 SCENARIO_FILE = HERE / "ankle_ilc.yaml"

@@ -91,10 +91,14 @@ from rehab_drake.diagrams.ankle_ilc.diagram import DOF_FROM_WRENCH
 from rehab_drake.diagrams.ankle_ilc.scenario import AnkleIlcScenario
 from rehab_drake.diagrams.stations import AddAnkle3PrsStation
 from rehab_drake.models.ankle_3prs.kinematics import SENSOR_WELD, Ankle3PrsKinematics, PlatformPoseFromPlant
-from rehab_drake.systems import AddAnkle3PrsJointControl, SoftEmergencyStop
-from rehab_drake.systems.force_sensing import AddForceTorqueSensor
-from rehab_drake.systems.ilc import IlcOffsetMemory, IlcOffsetParams
-from rehab_drake.systems.workspace_command import Ankle3PrsWorkspaceCommand
+from rehab_drake.systems import (
+    AddAnkle3PrsJointControl,
+    AddForceTorqueSensor,
+    Ankle3PrsWorkspaceCommand,
+    IlcOffsetMemory,
+    IlcOffsetParams,
+    SoftEmergencyStop,
+)
 
 __all__ = [
     "ANALYSIS_TIME_STEP",

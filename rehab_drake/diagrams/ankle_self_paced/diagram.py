@@ -24,15 +24,16 @@ from pydrake.systems.primitives import ConstantVectorSource, Demultiplexer, Matr
 from rehab_drake.common.simulation import AddLoggers
 from rehab_drake.diagrams.ankle_self_paced.scenario import AnkleSelfPacedScenario
 from rehab_drake.diagrams.seam import AddCommandInputs, ConnectByPortName, ExportCommanded, PortNames
-from rehab_drake.diagrams.stations import AddAnkle3PrsStation
+from rehab_drake.diagrams.stations import AddAnkle3PrsStation, AddStationScene
 from rehab_drake.learning import fit_rdmp
 from rehab_drake.models.ankle_3prs.exercises import RepetitionPoses
 from rehab_drake.models.ankle_3prs.kinematics import Ankle3PrsKinematics
-from rehab_drake.systems import AddAnkle3PrsJointControl, GmrZScoreGate, ReversibleDmp
-from rehab_drake.systems.fault_injection import AddSensorFaults
-from rehab_drake.systems.safety_supervisor import (
-    AddSafetyButtons,
-    AddSafetyStatusDisplay,
+from rehab_drake.systems import (
+    AddAnkle3PrsJointControl,
+    AddSensorFaults,
+    AddWrenchSupervisor,
+    GmrZScoreGate,
+    ReversibleDmp,
     SafetySupervisor,
 )
 
@@ -121,21 +122,7 @@ def MakeAnkleSelfPacedStation(
             ports["sensed_wrench"] = sensed
     loggers = AddLoggers(b, ports, scenario.rdmp.time_step)
     if meshcat is not None:
-        from rehab_drake.common.visualization import ApplyVisualization
-
-        ApplyVisualization(
-            b, meshcat, scenario.visualization, station.plant, station.scene_graph, station.drawings
-        )
-        if supervisor is not None:
-            AddSafetyStatusDisplay(
-                b,
-                meshcat,
-                supervisor,
-                _LightPosition(station),
-                scenario.visualization.publish_period,
-                radius=0.025,
-            )
-        station.FrameCamera(meshcat)
+        AddStationScene(b, meshcat, station, scenario.visualization, supervisor, _LightPosition(station))
     diagram = b.Build()
     diagram.set_name("station")
     return diagram, station, supervisor, loggers, names
@@ -244,27 +231,9 @@ def _AddSupervisor(b, scenario, station, sensed, position, velocity, emergency_b
     if not any(scenario.sensor.noise_std):
         params = dc.replace(params, stale_time=None)  # a noiseless reading may stand still
     lower, upper = AnkleCommandLimits(scenario, station)
-    rest = AnkleRestCommand()
-    supervisor = b.AddNamedSystem(
-        "safety_supervisor",
-        SafetySupervisor(
-            params,
-            lower,
-            upper,
-            force_size=6,
-            sample_size=6,
-            force_indices=(3, 4, 5),
-            with_velocity=True,
-            rest=rest,
-            initial_command=rest,
-        ),
+    return AddWrenchSupervisor(
+        b, params, lower, upper, sensed, position, velocity, emergency_button_time, rest=AnkleRestCommand()
     )
-    b.Connect(sensed, supervisor.GetInputPort("force"))
-    b.Connect(sensed, supervisor.GetInputPort("sample"))
-    b.Connect(position, supervisor.GetInputPort("command"))
-    b.Connect(velocity, supervisor.GetInputPort("command_velocity"))
-    AddSafetyButtons(b, supervisor, emergency_button_time)
-    return supervisor
 
 
 def _LightPosition(station):

@@ -18,10 +18,12 @@ from rehab_drake.diagrams.ankle_self_paced.diagram import (
 from rehab_drake.diagrams.ankle_self_paced.metrics import AnkleForceOnFoot, AnkleReversalTimes
 from rehab_drake.diagrams.ankle_self_paced.run import AnkleDemonstrations, SimulateAnkleTrial
 from rehab_drake.diagrams.ankle_self_paced.scenario import AnkleSelfPacedScenario
-from rehab_drake.diagrams.faults import FirstProtectiveStop, MeasuredTrial
+from rehab_drake.diagrams.faults import CommandsSafe, FirstProtectiveStop, MeasuredTrial
 from rehab_drake.diagrams.registry import FaultHooks
 from rehab_drake.learning import fit_gmr
-from rehab_drake.systems.fault_injection import FaultRow
+from rehab_drake.systems import (
+    FaultRow,
+)
 
 #: The short version's stage 3: the first reversal (about 1.05 s), the backward motion, the
 #: second forward pass and the second reversal (about 10.5 s).
@@ -135,7 +137,7 @@ def MeasureAnkleFaultTrial(r) -> dict:
     n = len(r.command_lower)
     sent = r.safe_command[:, :n] if "safe_command" in r else r.q_ref
     lower, upper = r.command_lower, r.command_upper
-    ok = np.all(np.isfinite(sent), axis=1) & np.all(sent >= lower, axis=1) & np.all(sent <= upper, axis=1)
+    ok = CommandsSafe(sent, lower, upper)
     force = AnkleForceOnFoot(r.wrench)
     reversals = AnkleReversalTimes(r.time, r.nu) if "nu" in r else []
     return MeasuredTrial(

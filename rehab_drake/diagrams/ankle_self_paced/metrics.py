@@ -93,7 +93,7 @@ def MeasureAnkleSelfPaced(r: Results, scenario=None) -> AnkleSelfPacedMetrics:
 
 def FormatAnkleStops(r: Results) -> str:
     """Stage 3's protective stop as text: "supervisor off", "none", or its reason and time."""
-    from rehab_drake.systems.safety_supervisor import StopReason
+    from rehab_drake.systems import StopReason
 
     if not r.meta.get("safety_enabled", False) or "safety" not in r:
         return "supervisor off (safety.enabled: false)"

@@ -11,6 +11,7 @@ from pydrake.systems.analysis import Simulator
 
 from rehab_drake.common.progress import Progress
 from rehab_drake.common.results import Results
+from rehab_drake.common.simulation import SimulateTo
 from rehab_drake.diagrams.ankle_self_paced.diagram import (
     AnkleCommandLimits,
     FitAnkleRdmp,
@@ -32,24 +33,14 @@ def SimulateAnkleTrial(built, duration, seed, progress, meshcat=None, fps=30.0):
     simulator = Simulator(built.diagram)
     root = simulator.get_mutable_context()
     built.diagram.SetRandomContext(root, RandomGenerator(seed))
-    if meshcat is not None:
-        meshcat.StartRecording(frames_per_second=fps, set_visualizations_while_recording=False)
     try:
-        simulator.Initialize()
-        t = 0.0
-        while t < duration - 1e-9:
-            t = min(t + 1.0, duration)
-            simulator.AdvanceTo(t)
-            progress(t)
+        SimulateTo(simulator, duration, progress=progress, meshcat=meshcat, fps=fps)
     except BaseException as e:
         try:
             e.partial_logs = _Logs(built, root)
         except Exception:  # noqa: BLE001 - the original error matters more
             pass
         raise
-    finally:
-        if meshcat is not None:
-            meshcat.StopRecording()
     stops = 0
     if built.supervisor is not None:
         stops = built.supervisor.GetStopCount(built.supervisor.GetMyContextFromRoot(root))

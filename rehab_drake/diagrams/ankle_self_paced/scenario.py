@@ -17,9 +17,14 @@ from rehab_drake.common.validation import (
     check_visualization_config,
 )
 from rehab_drake.limbs.foot import FootParams
-from rehab_drake.systems import Ankle3PrsJointControlParams, ForceTorqueSensorParams, GateParams, RdmpParams
-from rehab_drake.systems.fault_injection import SensorFault
-from rehab_drake.systems.safety_supervisor import SafetySupervisorParams
+from rehab_drake.systems import (
+    Ankle3PrsJointControlParams,
+    ForceTorqueSensorParams,
+    GateParams,
+    RdmpParams,
+    SafetySupervisorParams,
+    SensorFault,
+)
 
 SCENARIO_FILE = Path(__file__).resolve().parent / "ankle_self_paced.yaml"
 

@@ -57,7 +57,9 @@ from rehab_drake.diagrams.ets_marse_vdc.scenario import (
     WallTestParams,
 )
 from rehab_drake.diagrams.registry import Experiment
-from rehab_drake.systems.task_wrench import TaskWrench
+from rehab_drake.systems import (
+    TaskWrench,
+)
 
 __all__ = [
     "CONTROLLERS",

@@ -104,25 +104,25 @@ from pydrake.systems.primitives import (
 from rehab_drake.common.simulation import AddSignalLog, MergedSignalLog, SignalLog
 from rehab_drake.diagrams.ets_marse_vdc.scenario import EtsMarseVdcScenario
 from rehab_drake.diagrams.seam import ConnectByPortName, PortNames
-from rehab_drake.diagrams.stations import AddEtsMarseStation, Station
+from rehab_drake.diagrams.stations import AddEtsMarseStation, AddStationScene, Station
 from rehab_drake.limbs.arm_band import AddUserIntentForce
 from rehab_drake.limbs.arm_mass import ArmMassParams, SetArmMass
 from rehab_drake.models import AddRobot
 from rehab_drake.models.cubic_planner import SolveJointPosition
 from rehab_drake.models.ets_marse.exercises import REST_POSTURE, MakeSquareJointTrajectory
 from rehab_drake.models.ets_marse.kinematics import EtsMarseKinematics
-from rehab_drake.systems.fault_injection import AddSensorFaults
-from rehab_drake.systems.joint_admittance import JointAdmittance
-from rehab_drake.systems.joint_control import JointPidIntegral
-from rehab_drake.systems.safety_supervisor import (
+from rehab_drake.systems import (
+    PHASE_FREE,
     AddSafetyButtons,
-    AddSafetyStatusDisplay,
+    AddSensorFaults,
+    JointAdmittance,
+    JointPidIntegral,
     SafetySupervisor,
+    SupervisedAcceleration,
+    TaskWrench,
+    VirtualDecompositionController,
+    VirtualWalls,
 )
-from rehab_drake.systems.supervised_acceleration import SupervisedAcceleration
-from rehab_drake.systems.task_wrench import TaskWrench
-from rehab_drake.systems.vdc import VirtualDecompositionController
-from rehab_drake.systems.virtual_wall import PHASE_FREE, VirtualWalls
 
 N = 7
 #: With the supervisor on, the largest deceleration (rad/s^2) with which the admittance's
@@ -470,21 +470,10 @@ def MakeEtsMarseVdcStation(
         ports["torque"] = plant.get_net_actuation_output_port(robot)
     log = AddSignalLog(b, ports, scenario.log_period)
     if meshcat is not None:
-        from rehab_drake.common.visualization import ApplyVisualization
-
-        ApplyVisualization(b, meshcat, scenario.visualization, plant, station.scene_graph, station.drawings)
-        if supervisor is not None:
-            AddSafetyStatusDisplay(
-                b,
-                meshcat,
-                supervisor,
-                _LightPosition(plant, robot, q0),
-                scenario.visualization.publish_period,
-                radius=0.02,
-            )
+        light = _LightPosition(plant, robot, q0)
+        AddStationScene(b, meshcat, station, scenario.visualization, supervisor, light, light_radius=0.02)
         if experiment == "walls":
             DrawWallTest(meshcat, plant, robot, scenario.walls)
-        station.FrameCamera(meshcat)
     diagram = b.Build()
     diagram.set_name("station")
     return EtsMarseVdcStation(diagram, station, supervisor, log, names, q0, subject)

@@ -11,9 +11,11 @@ from rehab_drake.common.results import Results
 from rehab_drake.diagrams.ets_marse_vdc.metrics import GripForce, WallHitTimes
 from rehab_drake.diagrams.ets_marse_vdc.run import RunEtsMarseVdcOnce
 from rehab_drake.diagrams.ets_marse_vdc.scenario import EtsMarseVdcScenario
-from rehab_drake.diagrams.faults import FirstProtectiveStop, MeasuredTrial
+from rehab_drake.diagrams.faults import CommandsSafe, FirstProtectiveStop, MeasuredTrial, RunOrPartial
 from rehab_drake.diagrams.registry import FaultHooks
-from rehab_drake.systems.fault_injection import FaultRow
+from rehab_drake.systems import (
+    FaultRow,
+)
 
 #: The fault matrix's short run: Fig. 14's wall test (active mode, eq. 27; wall mode 1) with the
 #: user's script compressed: the push from 0.2 s (the wall hit at about 0.76 s), the hold at
@@ -49,13 +51,7 @@ def RunEtsFaultTrial(scenario: EtsMarseVdcScenario, prepared=None, emergency_but
     button pressed at ``emergency_button_time`` s (None: never). Returns RunEtsMarseVdcOnce's
     Results (``meta["logged_samples"]``, ``meta["duration"]``). An exception in a system ends
     the run early: what was logged is returned with ``meta["incomplete"]`` and ``meta["error"]``."""
-    try:
-        return RunEtsMarseVdcOnce(scenario, emergency_button_time=emergency_button_time)
-    except Exception as e:  # noqa: BLE001 - a fault's outcome, recorded
-        partial = getattr(e, "partial_results", None)
-        if partial is None:
-            raise
-        return partial
+    return RunOrPartial(RunEtsMarseVdcOnce, scenario, emergency_button_time=emergency_button_time)
 
 
 _FORCES = (3, 4, 5)
@@ -96,7 +92,7 @@ def MeasureEtsFaultTrial(r) -> dict:
     sent = np.asarray(r["command"], float)[:, :7]
     lower = np.asarray(r["command_lower"], float) if "command_lower" in r else -np.inf
     upper = np.asarray(r["command_upper"], float) if "command_upper" in r else np.inf
-    ok = np.all(np.isfinite(sent), axis=1) & np.all(sent >= lower, axis=1) & np.all(sent <= upper, axis=1)
+    ok = CommandsSafe(sent, lower, upper)
     hits = WallHitTimes(r)
     return MeasuredTrial(
         ok,

@@ -16,7 +16,11 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from rehab_drake.systems.virtual_wall import PHASE_RETURNING, PHASE_STOPPED, PHASE_WAITING
+from rehab_drake.systems import (
+    PHASE_RETURNING,
+    PHASE_STOPPED,
+    PHASE_WAITING,
+)
 
 _COLORS = {"vdc": "tab:blue", "pid": "tab:orange", "computed_torque": "tab:green"}
 _LABELS = {"vdc": "VDC", "pid": "PID", "computed_torque": "computed torque"}

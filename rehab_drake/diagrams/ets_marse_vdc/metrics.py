@@ -25,7 +25,12 @@ from rehab_drake.common.results import Results
 from rehab_drake.diagrams.ets_marse_vdc.scenario import EtsMarseVdcScenario
 from rehab_drake.diagrams.faults import FirstProtectiveStop
 from rehab_drake.diagrams.registry import ExperimentMetrics
-from rehab_drake.systems.virtual_wall import PHASE_FREE, PHASE_RETURNING, PHASE_STOPPED, PHASE_WAITING
+from rehab_drake.systems import (
+    PHASE_FREE,
+    PHASE_RETURNING,
+    PHASE_STOPPED,
+    PHASE_WAITING,
+)
 
 
 @dc.dataclass(frozen=True)

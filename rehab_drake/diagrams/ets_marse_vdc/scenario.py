@@ -26,13 +26,17 @@ from rehab_drake.common.validation import (
 from rehab_drake.diagrams.stations import DefaultPlantConfig
 from rehab_drake.limbs.arm_band import ElasticBandParams, UserIntentParams
 from rehab_drake.limbs.arm_mass import ArmMassParams
-from rehab_drake.systems import ForceTorqueSensorParams
-from rehab_drake.systems.fault_injection import SensorFault
-from rehab_drake.systems.joint_admittance import JointAdmittanceParams
-from rehab_drake.systems.joint_control import JointGains, JointPidParams
-from rehab_drake.systems.safety_supervisor import SafetySupervisorParams
-from rehab_drake.systems.vdc import VdcParams
-from rehab_drake.systems.virtual_wall import VirtualWall, VirtualWallsParams
+from rehab_drake.systems import (
+    ForceTorqueSensorParams,
+    JointAdmittanceParams,
+    JointGains,
+    JointPidParams,
+    SafetySupervisorParams,
+    SensorFault,
+    VdcParams,
+    VirtualWall,
+    VirtualWallsParams,
+)
 
 HERE = Path(__file__).resolve().parent
 SCENARIO_FILE = HERE / "ets_marse_vdc.yaml"

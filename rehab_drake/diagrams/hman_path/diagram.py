@@ -106,13 +106,15 @@ from rehab_drake.common.simulation import AddSignalLog, MergedSignalLog, SignalL
 from rehab_drake.diagrams.hman_path.safety import HmanStopLayer, HmanWorkspace
 from rehab_drake.diagrams.hman_path.scenario import HmanPathScenario
 from rehab_drake.diagrams.seam import ConnectByPortName, PortNames
-from rehab_drake.diagrams.stations import AddHmanStation
+from rehab_drake.diagrams.stations import AddHmanStation, AddStationScene
 from rehab_drake.models.hman.kinematics import JOINT_NAMES
-from rehab_drake.systems import AdaptiveImpedanceController, CirclePath, PathFrame, PathTrajectoryLearner
-from rehab_drake.systems.fault_injection import AddSensorFaults
-from rehab_drake.systems.safety_supervisor import (
+from rehab_drake.systems import (
+    AdaptiveImpedanceController,
     AddSafetyButtons,
-    AddSafetyStatusDisplay,
+    AddSensorFaults,
+    CirclePath,
+    PathFrame,
+    PathTrajectoryLearner,
     SafetySupervisor,
 )
 
@@ -376,19 +378,8 @@ def MakeHmanStation(
     # samples, fewer systems (benchmarks/bench_hman_path.py)
     log = AddSignalLog(b, ports, scenario.log_period)
     if meshcat is not None:
-        from rehab_drake.common.visualization import ApplyVisualization
-
-        ApplyVisualization(b, meshcat, scenario.visualization, plant, station.scene_graph, station.drawings)
-        if supervisor is not None:
-            AddSafetyStatusDisplay(
-                b,
-                meshcat,
-                supervisor,
-                SafetyLightPosition(station),
-                scenario.visualization.publish_period,
-                radius=0.02,
-            )
-        station.FrameCamera(meshcat)
+        light = SafetyLightPosition(station)
+        AddStationScene(b, meshcat, station, scenario.visualization, supervisor, light, light_radius=0.02)
     diagram = b.Build()
     diagram.set_name("station")
     status_size = None if supervisor is None else supervisor.status_size

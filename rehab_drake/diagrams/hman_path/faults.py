@@ -8,12 +8,14 @@ import dataclasses as dc
 import numpy as np
 
 from rehab_drake.common.results import Results
-from rehab_drake.diagrams.faults import FirstProtectiveStop, MeasuredTrial
+from rehab_drake.diagrams.faults import CommandsSafe, FirstProtectiveStop, MeasuredTrial, RunOrPartial
 from rehab_drake.diagrams.hman_path.metrics import EffortClampEpisodes
 from rehab_drake.diagrams.hman_path.run import RunHmanPath
 from rehab_drake.diagrams.hman_path.scenario import HmanPathScenario
 from rehab_drake.diagrams.registry import FaultHooks
-from rehab_drake.systems.fault_injection import FaultRow
+from rehab_drake.systems import (
+    FaultRow,
+)
 
 #: The short version's cycles: the start from rest, a wrap of the learner's memory each
 #: second, time for a 2 s fault begun at 3 s to act (5 s, the learner's first five cycles).
@@ -41,13 +43,7 @@ def PrepareHmanFaultTrials(scenario: HmanPathScenario):
 def RunHmanFaultTrial(scenario: HmanPathScenario, prepared=None, emergency_button_time=None) -> Results:
     """``RunHmanPath`` headless; an exception in a system ends the run early and what was
     logged is returned with ``meta["incomplete"]`` and ``meta["error"]``."""
-    try:
-        return RunHmanPath(scenario, emergency_button_time=emergency_button_time)
-    except Exception as e:  # noqa: BLE001 - a fault's outcome, recorded
-        partial = getattr(e, "partial_results", None)
-        if partial is None:
-            raise
-        return partial
+    return RunOrPartial(RunHmanPath, scenario, emergency_button_time=emergency_button_time)
 
 
 #: The fault of each type the measured f_h gets in the matrix (``FaultRow``'s table;
@@ -84,8 +80,7 @@ def MeasureHmanFaultTrial(r) -> dict:
     reference = r["X_ref"] if "X_ref" in r else r["X_d"]
     X = np.asarray(reference, float)[:, :2]
     lower, upper = r["command_lower"], r["command_upper"]
-    ok = np.all(np.isfinite(reference), axis=1) & np.all(X >= lower, axis=1) & np.all(X <= upper, axis=1)
-    ok &= np.all(np.isfinite(r["u"]), axis=1)
+    ok = CommandsSafe(X, lower, upper, reference, r["u"])
     return MeasuredTrial(
         ok,
         np.linalg.norm(np.asarray(r["f_h"], float), axis=1),

@@ -10,7 +10,9 @@ from rehab_drake.common.results import Results
 from rehab_drake.diagrams.hman_path.metrics import CycleRows, HmanPathMetrics
 from rehab_drake.diagrams.hman_path.scenario import MODES, HmanPathScenario
 from rehab_drake.diagrams.hman_path.trials import TRIAL_METRICS, HmanTrialStudy
-from rehab_drake.systems.path_learner import PAPER_003_DESIRED_FORCES
+from rehab_drake.systems import (
+    PAPER_003_DESIRED_FORCES,
+)
 
 
 def WriteHmanPathFigures(r: Results, m: HmanPathMetrics, out) -> list:

@@ -21,8 +21,11 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from rehab_drake.common.validation import check_int, check_positive, check_time_step, check_vector
-from rehab_drake.systems.path_frame import PathFrame
-from rehab_drake.systems.safety_supervisor import SafetySupervisor, SafetySupervisorParams
+from rehab_drake.systems import (
+    PathFrame,
+    SafetySupervisor,
+    SafetySupervisorParams,
+)
 
 __all__ = ["HmanStopLayer", "HmanWorkspace", "StopProfile"]
 

@@ -23,10 +23,13 @@ from rehab_drake.common.validation import (
 )
 from rehab_drake.diagrams.stations import DefaultPlantConfig
 from rehab_drake.limbs.arm_path import HumanPathForceParams, PathDisturbanceParams
-from rehab_drake.systems import AdaptiveImpedanceParams, PathLearnerParams
-from rehab_drake.systems.fault_injection import SensorFault
-from rehab_drake.systems.path_learner import PAPER_003_DESIRED_FORCES
-from rehab_drake.systems.safety_supervisor import SafetySupervisorParams
+from rehab_drake.systems import (
+    PAPER_003_DESIRED_FORCES,
+    AdaptiveImpedanceParams,
+    PathLearnerParams,
+    SafetySupervisorParams,
+    SensorFault,
+)
 
 HERE = Path(__file__).resolve().parent
 SCENARIO_FILE = HERE / "hman_path.yaml"

@@ -28,15 +28,16 @@ from pydrake.systems.primitives import (
 from rehab_drake.common.simulation import AddLoggers
 from rehab_drake.diagrams.knee_self_paced.scenario import KneeSelfPacedScenario
 from rehab_drake.diagrams.seam import AddCommandInputs, ConnectByPortName, ExportCommanded, PortNames
-from rehab_drake.diagrams.stations import AddLowerLimbPr4Station, AddSensorForceArrow
+from rehab_drake.diagrams.stations import AddLowerLimbPr4Station, AddSensorForceArrow, AddStationScene
 from rehab_drake.learning import fit_rdmp
 from rehab_drake.models.lower_limb_pr4.exercises import KneeExtensionPath
-from rehab_drake.systems import GmrZScoreGate, RepresentativeForce, ReversibleDmp
-from rehab_drake.systems.fault_injection import AddSensorFaults
-from rehab_drake.systems.joint_control import AddJointPid
-from rehab_drake.systems.safety_supervisor import (
-    AddSafetyButtons,
-    AddSafetyStatusDisplay,
+from rehab_drake.systems import (
+    AddJointPid,
+    AddSensorFaults,
+    AddWrenchSupervisor,
+    GmrZScoreGate,
+    RepresentativeForce,
+    ReversibleDmp,
     SafetySupervisor,
 )
 
@@ -132,22 +133,13 @@ def MakeKneeStation(
         ports["sensed_wrench"] = sensed
     loggers = AddLoggers(b, ports, scenario.rdmp.time_step)
     if meshcat is not None:
-        from rehab_drake.common.visualization import ApplyVisualization
-
         # the robot, the leg and the seated patient (the station's), the force on the
         # boot's sensor as an arrow (its scale in the legend), the camera framing them
-        ApplyVisualization(b, meshcat, scenario.visualization, plant, station.scene_graph, station.drawings)
-        AddSensorForceArrow(b, meshcat, station, scenario.visualization.publish_period)
-        if supervisor is not None:
-            AddSafetyStatusDisplay(
-                b,
-                meshcat,
-                supervisor,
-                _LightPosition(station),
-                scenario.visualization.publish_period,
-                radius=0.025,
-            )
-        station.FrameCamera(meshcat)
+        period = scenario.visualization.publish_period
+        arrow = lambda builder, m: AddSensorForceArrow(builder, m, station, period)  # noqa: E731
+        AddStationScene(
+            b, meshcat, station, scenario.visualization, supervisor, _LightPosition(station), drawings=[arrow]
+        )
     diagram = b.Build()
     diagram.set_name("station")
     return KneeStation(diagram, station, supervisor, loggers, names)
@@ -269,18 +261,7 @@ def _AddSupervisor(b, scenario, station, sensed, position, velocity, emergency_b
     if not any(scenario.sensor.noise_std):
         params = dc.replace(params, stale_time=None)  # a noiseless reading may stand still
     lower, upper = KneeCommandLimits(scenario, station)
-    supervisor = b.AddNamedSystem(
-        "safety_supervisor",
-        SafetySupervisor(
-            params, lower, upper, force_size=6, sample_size=6, force_indices=(3, 4, 5), with_velocity=True
-        ),
-    )
-    b.Connect(sensed, supervisor.GetInputPort("force"))
-    b.Connect(sensed, supervisor.GetInputPort("sample"))
-    b.Connect(position, supervisor.GetInputPort("command"))
-    b.Connect(velocity, supervisor.GetInputPort("command_velocity"))
-    AddSafetyButtons(b, supervisor, emergency_button_time)
-    return supervisor
+    return AddWrenchSupervisor(b, params, lower, upper, sensed, position, velocity, emergency_button_time)
 
 
 def _LightPosition(station):

@@ -8,7 +8,7 @@ import numpy as np
 
 from rehab_drake.common.progress import Progress
 from rehab_drake.common.results import Results
-from rehab_drake.diagrams.faults import FirstProtectiveStop, MeasuredTrial
+from rehab_drake.diagrams.faults import CommandsSafe, FirstProtectiveStop, MeasuredTrial
 from rehab_drake.diagrams.knee_self_paced.diagram import (
     FitKneeRdmp,
     KneeCommandLimits,
@@ -24,7 +24,9 @@ from rehab_drake.diagrams.knee_self_paced.scenario import KneeSelfPacedScenario
 from rehab_drake.diagrams.registry import FaultHooks
 from rehab_drake.learning import fit_gmr
 from rehab_drake.models.lower_limb_pr4.kinematics import LowerLimbPr4Kinematics
-from rehab_drake.systems.fault_injection import FaultRow
+from rehab_drake.systems import (
+    FaultRow,
+)
 
 #: The short version's stage 3: the first reversal (about 10.8 s) and the backward motion.
 FAULT_TRIAL_DURATION = 16.0
@@ -143,7 +145,7 @@ def MeasureKneeFaultTrial(r) -> dict:
 
     sent = r.safe_command[:, :4] if "safe_command" in r else r.q_ref
     lower, upper = r.command_lower, r.command_upper
-    ok = np.all(np.isfinite(sent), axis=1) & np.all(sent >= lower, axis=1) & np.all(sent <= upper, axis=1)
+    ok = CommandsSafe(sent, lower, upper)
     force = KneeForceOnLimb(r.wrench)
     return MeasuredTrial(
         ok,

@@ -13,7 +13,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.patches import Polygon
 
-from rehab_drake.systems.canonical import CanonicalSystem
+from rehab_drake.systems import (
+    CanonicalSystem,
+)
 
 BAND = "#8fd19e"
 ELLIPSE = "#c0392b"

@@ -320,7 +320,7 @@ def FormatKneeSelfPacedSummary(m: KneeSelfPacedMetrics) -> str:
 
 def FormatKneeStops(r) -> str:
     """Stage 3's protective stop as text: "none", or its reason and time."""
-    from rehab_drake.systems.safety_supervisor import StopReason
+    from rehab_drake.systems import StopReason
 
     if "safety" not in r or not r.safety.size:
         return "none"

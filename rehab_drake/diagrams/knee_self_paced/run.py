@@ -12,6 +12,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from rehab_drake.common.progress import Progress
 from rehab_drake.common.results import Results
+from rehab_drake.common.simulation import SimulateTo
 from rehab_drake.diagrams.knee_self_paced.diagram import (
     FitKneeRdmp,
     KneeSelfPacedDiagram,
@@ -29,7 +30,9 @@ from rehab_drake.models.lower_limb_pr4.kinematics import (
     LowerLimbPr4Kinematics,
     PoseFromTransform,
 )
-from rehab_drake.systems.force_sensing import RepresentativeForceOf
+from rehab_drake.systems import (
+    RepresentativeForceOf,
+)
 
 
 def SimulateKneeTrial(
@@ -51,27 +54,14 @@ def SimulateKneeTrial(
     station.SetLegTone(root, tone)
     plant_context = station.plant.GetMyMutableContextFromRoot(root)
     SetLegStaticPosture(station.plant, plant_context, station.limb, tone)
-    if meshcat is not None:
-        meshcat.StartRecording(frames_per_second=fps, set_visualizations_while_recording=False)
-    start = time.perf_counter()
     try:
-        simulator.Initialize()
-        chunk = 1.0
-        t = 0.0
-        while t < duration - 1e-9:
-            t = min(t + chunk, duration)
-            simulator.AdvanceTo(t)
-            progress(t)
+        wall = SimulateTo(simulator, duration, progress=progress, meshcat=meshcat, fps=fps)
     except BaseException as e:
         try:
             e.partial_logs = _logs(built, root)
         except Exception:  # noqa: BLE001 - the original error matters more
             pass
         raise
-    finally:
-        if meshcat is not None:
-            meshcat.StopRecording()
-    wall = time.perf_counter() - start
     logs = _logs(built, root)
     dmp_context = built.dmp.GetMyContextFromRoot(root)
     counts = dict(

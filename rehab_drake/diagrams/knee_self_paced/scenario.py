@@ -19,10 +19,14 @@ from rehab_drake.common.validation import (
 from rehab_drake.limbs.leg import LegParams
 from rehab_drake.models.lower_limb_pr4.exercises import KneeExtensionPathParams
 from rehab_drake.models.lower_limb_pr4.kinematics import ACTUATED_JOINTS
-from rehab_drake.systems import ForceTorqueSensorParams, GateParams, RdmpParams
-from rehab_drake.systems.fault_injection import SensorFault
-from rehab_drake.systems.joint_control import JointPidParams
-from rehab_drake.systems.safety_supervisor import SafetySupervisorParams
+from rehab_drake.systems import (
+    ForceTorqueSensorParams,
+    GateParams,
+    JointPidParams,
+    RdmpParams,
+    SafetySupervisorParams,
+    SensorFault,
+)
 
 SCENARIO_FILE = Path(__file__).resolve().parent / "knee_self_paced.yaml"
 

@@ -11,8 +11,12 @@ from rehab_drake.learning import fit_gmr, fit_rdmp
 from rehab_drake.limbs.synthetic import SyntheticLimbForce
 from rehab_drake.models.lower_limb_pr4.exercises import KneeExtensionPath
 from rehab_drake.models.lower_limb_pr4.kinematics import LowerLimbPr4Kinematics
-from rehab_drake.systems import GmrZScoreGate, RepresentativeForce, ReversibleDmp
-from rehab_drake.systems.canonical import CanonicalSystem
+from rehab_drake.systems import (
+    CanonicalSystem,
+    GmrZScoreGate,
+    RepresentativeForce,
+    ReversibleDmp,
+)
 
 
 def FitSyntheticSelfPacedModels(scenario: SyntheticSelfPacedScenario):
