@@ -31,7 +31,6 @@ SLOW_MODULES = {
     "test_hman_path",
     "test_hman_path_faults",
     "test_interrupt",
-    "test_knee_patient",
     "test_knee_self_paced",
     "test_nothing_lost",
     "test_notebooks",

@@ -12,6 +12,7 @@ import numbers
 __all__ = [
     "SAP_APPROXIMATIONS",
     "check_choice",
+    "check_fault_channels",
     "check_finite",
     "check_in_range",
     "check_int",
@@ -153,3 +154,15 @@ def check_visualization_config(name: str, config):
     (0, 1] s. Returns ``config``."""
     check_in_range(f"{name}.publish_period", config.publish_period, 0.0, 1.0, "s", lo_open=True)
     return config
+
+
+def check_fault_channels(name: str, faults, size: int, signal: str = "the wrench") -> tuple:
+    """``faults`` (SensorFaults) as a tuple; every fault's channels must index ``signal``, a
+    vector of ``size`` entries: ValueError naming ``<name>[k].channels`` and the range."""
+    faults = tuple(faults)
+    for k, fault in enumerate(faults):
+        if any(not 0 <= c < size for c in fault.channels):
+            raise ValueError(
+                f"{name}[{k}].channels must index {signal}, in [0, {size - 1}], got {list(fault.channels)}"
+            )
+    return faults

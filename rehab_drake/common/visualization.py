@@ -381,3 +381,13 @@ def AddForceArrow(builder, meshcat, plant, force, weld_joint, anchor_frame, **kw
     builder.Connect(force, arrow.get_input_port(0))
     builder.Connect(plant.get_body_poses_output_port(), arrow.GetInputPort("body_poses"))
     return arrow
+
+
+def RecordingVisualizationConfig() -> "VisualizationConfig":
+    """The experiments' and showcases' VisualizationConfig: frames at 30 per second, the
+    illustration geometry only (no proximity, contact or inertia drawings)."""
+    from pydrake.visualization import VisualizationConfig
+
+    return VisualizationConfig(
+        publish_period=1 / 30, publish_proximity=False, publish_contacts=False, publish_inertia=False
+    )

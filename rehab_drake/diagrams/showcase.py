@@ -22,10 +22,15 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
-from pydrake.visualization import VisualizationConfig
 
 from rehab_drake.common.validation import check_choice, check_positive
-from rehab_drake.common.visualization import AddForceArrow, ApplyVisualization, MakeMeshcat, SaveRecording
+from rehab_drake.common.visualization import (
+    AddForceArrow,
+    ApplyVisualization,
+    MakeMeshcat,
+    RecordingVisualizationConfig,
+    SaveRecording,
+)
 from rehab_drake.diagrams.stations import (
     AddAnkle3PrsStation,
     AddEtsMarseStation,
@@ -226,9 +231,7 @@ def MakeShowcaseDiagram(
     for port in spec.desired_state_inputs:
         builder.Connect(source.get_output_port(), station.ports[port])
     if meshcat is not None:
-        config = VisualizationConfig(
-            publish_period=1 / 30, publish_proximity=False, publish_contacts=False, publish_inertia=False
-        )
+        config = RecordingVisualizationConfig()
         ApplyVisualization(builder, meshcat, config, station.plant, station.scene_graph, station.drawings)
         station.FrameCamera(meshcat)
         if spec.draw is not None:

@@ -14,11 +14,13 @@ from pydrake.visualization import VisualizationConfig
 
 from rehab_drake.common.config import LoadConfig
 from rehab_drake.common.validation import (
+    check_fault_channels,
     check_in_range,
     check_int,
     check_plant_config,
     check_visualization_config,
 )
+from rehab_drake.common.visualization import RecordingVisualizationConfig
 from rehab_drake.limbs.foot import FootParams
 from rehab_drake.systems import (
     Ankle3PrsJointControlParams,
@@ -152,11 +154,7 @@ class AnkleIlcScenario:
         default_factory=lambda: MultibodyPlantConfig(time_step=0.005, discrete_contact_approximation="sap")
     )
     simulator_config: SimulatorConfig = dc.field(default_factory=SimulatorConfig)
-    visualization: VisualizationConfig = dc.field(
-        default_factory=lambda: VisualizationConfig(
-            publish_period=1 / 30, publish_proximity=False, publish_contacts=False, publish_inertia=False
-        )
-    )
+    visualization: VisualizationConfig = dc.field(default_factory=RecordingVisualizationConfig)
     random_seed: int = 0
     safety: SafetySupervisorParams = SafetySupervisorParams(
         region="lower_leg", rate_limit=0.1, stale_time=0.1, rest_time=3.0
@@ -212,10 +210,7 @@ class AnkleIlcScenario:
         for k, fault in enumerate(self.faults):
             if not isinstance(fault, SensorFault):
                 raise ValueError(f"faults[{k}] must be a SensorFault, got {fault!r}")
-            if any(c > 5 for c in fault.channels):
-                raise ValueError(
-                    f"faults[{k}].channels must index the wrench, in [0, 5], got {list(fault.channels)}"
-                )
+        check_fault_channels("faults", self.faults, 6)
 
     @property
     def duration(self) -> float:

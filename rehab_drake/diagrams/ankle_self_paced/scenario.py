@@ -11,11 +11,13 @@ from pydrake.visualization import VisualizationConfig
 
 from rehab_drake.common.config import LoadConfig
 from rehab_drake.common.validation import (
+    check_fault_channels,
     check_in_range,
     check_int,
     check_plant_config,
     check_visualization_config,
 )
+from rehab_drake.common.visualization import RecordingVisualizationConfig
 from rehab_drake.limbs.foot import FootParams
 from rehab_drake.systems import (
     Ankle3PrsJointControlParams,
@@ -114,11 +116,7 @@ class AnkleSelfPacedScenario:
     )
     simulator_config: SimulatorConfig = dc.field(default_factory=SimulatorConfig)
     random_seed: int = 0
-    visualization: VisualizationConfig = dc.field(
-        default_factory=lambda: VisualizationConfig(
-            publish_period=1 / 30, publish_proximity=False, publish_contacts=False, publish_inertia=False
-        )
-    )
+    visualization: VisualizationConfig = dc.field(default_factory=RecordingVisualizationConfig)
     safety: SafetySupervisorParams = SafetySupervisorParams(
         region="lower_leg", rate_limit=0.1, stale_time=0.1, rest_time=2.0
     )
@@ -145,11 +143,7 @@ class AnkleSelfPacedScenario:
         check_int("random_seed", self.random_seed, 0, 2**32 - 1)
         check_visualization_config("visualization", self.visualization)
         check_in_range("workspace_margin", self.workspace_margin, 0.0, 0.1, "m")
-        for k, fault in enumerate(self.faults):
-            if any(c > 5 for c in fault.channels):
-                raise ValueError(
-                    f"faults[{k}].channels must index the wrench, in [0, 5], got {list(fault.channels)}"
-                )
+        check_fault_channels("faults", self.faults, 6)
 
     @property
     def record_fps(self) -> float:

@@ -15,6 +15,7 @@ from pydrake.visualization import VisualizationConfig
 from rehab_drake.common.config import LoadConfig
 from rehab_drake.common.validation import (
     check_choice,
+    check_fault_channels,
     check_in_range,
     check_int,
     check_plant_config,
@@ -23,6 +24,7 @@ from rehab_drake.common.validation import (
     check_vector,
     check_visualization_config,
 )
+from rehab_drake.common.visualization import RecordingVisualizationConfig
 from rehab_drake.diagrams.stations import DefaultPlantConfig
 from rehab_drake.limbs.arm_band import ElasticBandParams, UserIntentParams
 from rehab_drake.limbs.arm_mass import ArmMassParams
@@ -389,11 +391,7 @@ class EtsMarseVdcScenario:
     log_period: float = 0.01
     plant_config: MultibodyPlantConfig = dc.field(default_factory=lambda: DefaultPlantConfig("ets_marse"))
     simulator_config: SimulatorConfig = dc.field(default_factory=SimulatorConfig)
-    visualization: VisualizationConfig = dc.field(
-        default_factory=lambda: VisualizationConfig(
-            publish_period=1 / 30, publish_proximity=False, publish_contacts=False, publish_inertia=False
-        )
-    )
+    visualization: VisualizationConfig = dc.field(default_factory=RecordingVisualizationConfig)
     random_seed: int = 0
     safety: SafetySupervisorParams = SafetySupervisorParams(
         region="hand", rate_limit=2.0, stale_time=0.05, time_step=1e-3
@@ -437,11 +435,7 @@ class EtsMarseVdcScenario:
                 f"faults need the force/torque sensor: experiment must be one of "
                 f"{', '.join(SENSING_EXPERIMENTS)}, got {self.experiment!r}"
             )
-        for k, fault in enumerate(self.faults):
-            if any(c > 5 for c in fault.channels):
-                raise ValueError(
-                    f"faults[{k}].channels must index the wrench, in [0, 5], got {list(fault.channels)}"
-                )
+        check_fault_channels("faults", self.faults, 6)
 
     def AdmittanceParams(self, help: str, mode: str) -> JointAdmittanceParams:
         """The admittance of ``help`` ("high" or "low") in ``mode``, K and C in SI as

@@ -15,12 +15,14 @@ from pydrake.visualization import VisualizationConfig
 from rehab_drake.common.config import LoadConfig
 from rehab_drake.common.validation import (
     check_choice,
+    check_fault_channels,
     check_in_range,
     check_int,
     check_plant_config,
     check_time_step,
     check_visualization_config,
 )
+from rehab_drake.common.visualization import RecordingVisualizationConfig
 from rehab_drake.diagrams.stations import DefaultPlantConfig
 from rehab_drake.limbs.arm_path import HumanPathForceParams, PathDisturbanceParams
 from rehab_drake.systems import (
@@ -213,11 +215,7 @@ class HmanPathScenario:
     log_period: float = 0.01
     plant_config: MultibodyPlantConfig = dc.field(default_factory=lambda: DefaultPlantConfig("hman"))
     simulator_config: SimulatorConfig = dc.field(default_factory=SimulatorConfig)
-    visualization: VisualizationConfig = dc.field(
-        default_factory=lambda: VisualizationConfig(
-            publish_period=1 / 30, publish_proximity=False, publish_contacts=False, publish_inertia=False
-        )
-    )
+    visualization: VisualizationConfig = dc.field(default_factory=RecordingVisualizationConfig)
     random_seed: int = 0
     safety: SafetySupervisorParams = SafetySupervisorParams(
         region="hand", rate_limit=2.0, stale_time=0.05, time_step=0.01
@@ -269,11 +267,7 @@ class HmanPathScenario:
             )
         check_in_range("workspace_margin", self.workspace_margin, 0.0, 0.05, "m")
         check_in_range("stop_time", self.stop_time, 0.05, 2.0, "s")
-        for k, fault in enumerate(self.faults):
-            if any(c > 1 for c in fault.channels):
-                raise ValueError(
-                    f"faults[{k}].channels must index the force [x, y], in [0, 1], got {list(fault.channels)}"
-                )
+        check_fault_channels("faults", self.faults, 2, "the force [x, y]")
         if self.faults and not self.safety.enabled:
             raise ValueError("faults are injected in the supervised diagram: they need safety.enabled")
 

@@ -11,11 +11,13 @@ from pydrake.visualization import VisualizationConfig
 
 from rehab_drake.common.config import LoadConfig
 from rehab_drake.common.validation import (
+    check_fault_channels,
     check_in_range,
     check_int,
     check_plant_config,
     check_visualization_config,
 )
+from rehab_drake.common.visualization import RecordingVisualizationConfig
 from rehab_drake.limbs.leg import LegParams
 from rehab_drake.models.lower_limb_pr4.exercises import KneeExtensionPathParams
 from rehab_drake.models.lower_limb_pr4.kinematics import ACTUATED_JOINTS
@@ -131,14 +133,7 @@ class KneeSelfPacedScenario:
         default_factory=lambda: MultibodyPlantConfig(time_step=0.01, discrete_contact_approximation="similar")
     )
     simulator_config: SimulatorConfig = dc.field(default_factory=SimulatorConfig)
-    visualization: VisualizationConfig = dc.field(
-        default_factory=lambda: VisualizationConfig(
-            publish_period=1 / 30,
-            publish_proximity=False,
-            publish_contacts=False,
-            publish_inertia=False,
-        )
-    )
+    visualization: VisualizationConfig = dc.field(default_factory=RecordingVisualizationConfig)
     random_seed: int = 0
     stage3_duration: float = 60.0
     healthy_check: bool = True
@@ -174,11 +169,7 @@ class KneeSelfPacedScenario:
             self.leg.check_strap_step(plant_step)
         except ValueError as e:
             raise ValueError(f"leg.{e}") from None
-        for k, fault in enumerate(self.faults):
-            if any(c > 5 for c in fault.channels):
-                raise ValueError(
-                    f"faults[{k}].channels must index the wrench, in [0, 5], got {list(fault.channels)}"
-                )
+        check_fault_channels("faults", self.faults, 6)
 
     @property
     def record_fps(self) -> float:
