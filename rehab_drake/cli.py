@@ -268,14 +268,48 @@ def MakeParser() -> argparse.ArgumentParser:
     return parser
 
 
-def _OutOption(argv) -> typing.Optional[str]:
-    """The value of ``--out`` in ``argv`` (``--out X`` or ``--out=X``), or None."""
+def _Option(argv, name: str) -> typing.Optional[str]:
+    """The value of option ``name`` in ``argv`` (``--name X`` or ``--name=X``), or None."""
     for i, arg in enumerate(argv):
-        if arg == "--out" and i + 1 < len(argv):
+        if arg == name and i + 1 < len(argv):
             return argv[i + 1]
-        if arg.startswith("--out="):
-            return arg[len("--out=") :]
+        if arg.startswith(f"{name}="):
+            return arg[len(name) + 1 :]
     return None
+
+
+def _EarlyChecks(argv) -> None:
+    """What fails before the experiments are imported (milliseconds, not seconds): a bad
+    ``--out``, ``--patients`` outside [1, MAX_PATIENTS], ``--duration`` outside (0,
+    MAX_SHOW_DURATION] s. The parser checks them again (and everything else) after."""
+    from rehab_drake.common.bounds import MAX_PATIENTS, MAX_SHOW_DURATION
+
+    out = _Option(argv, "--out")
+    if out is not None:
+        from rehab_drake.common.interrupt import CheckOutputFolder
+
+        CheckOutputFolder(out, create=False)
+    patients = _Option(argv, "--patients")
+    if patients is not None:
+        try:
+            n = int(patients)
+        except ValueError:
+            n = None
+        if n is None or not 1 <= n <= MAX_PATIENTS:
+            raise _UsageError(
+                f"argument --patients: must be a whole number in [1, {MAX_PATIENTS}], got {patients!r}"
+            )
+    duration = _Option(argv, "--duration")
+    if duration is not None:
+        try:
+            s = float(duration)
+        except ValueError:
+            s = math.nan
+        if not 0.0 < s <= MAX_SHOW_DURATION:
+            raise _UsageError(
+                f"argument --duration: must be a number of seconds in (0, {MAX_SHOW_DURATION:g}], "
+                f"got {duration!r}"
+            )
 
 
 def main(argv=None) -> int:
@@ -283,11 +317,7 @@ def main(argv=None) -> int:
     debug = "--debug" in argv
     try:
         os.environ.setdefault("MPLBACKEND", "Agg")  # files only; a user's MPLBACKEND wins
-        out = _OutOption(argv)
-        if out is not None:  # a bad folder fails here, in milliseconds, before the imports
-            from rehab_drake.common.interrupt import CheckOutputFolder
-
-            CheckOutputFolder(out, create=False)
+        _EarlyChecks(argv)  # a bad folder or count fails here, in milliseconds, before the imports
         args = MakeParser().parse_args(argv)
         from rehab_drake.common.interrupt import SaveOnInterrupt
 

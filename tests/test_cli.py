@@ -50,7 +50,7 @@ def test_bad_input_prints_one_line_and_exits_2(capsys, tmp_path):
     _one_line_error(capsys, [*sim, "--scenario-text", "duration: abc"], "duration must be a number")
     _one_line_error(capsys, [*sim, "--scenario-text", "gate: [1"], "malformed YAML", "line 1")
     _one_line_error(capsys, [*sim, "--scenario", str(tmp_path / "missing.yaml")], "scenario file not found")
-    _one_line_error(capsys, ["show", "hman", "--duration", "inf"], "--duration", "finite", "> 0")
+    _one_line_error(capsys, ["show", "hman", "--duration", "inf"], "--duration", "(0, 3600]")
     _one_line_error(capsys, ["show", "hman", "--duration", "-1"], "--duration")
     _one_line_error(capsys, ["show", "robot9"], "invalid choice: 'robot9'")
     assert not any(tmp_path.iterdir())  # nothing written on bad input
@@ -114,3 +114,77 @@ def test_the_tone_model_is_refused_for_a_sweep_without_leg_patients(capsys, tmp_
     )
     _one_line_error(capsys, ["sweep", "hman-path", "--tone-model", "linear", *out], "human_arm patients")
     assert not any(tmp_path.iterdir())  # refused before anything ran
+
+
+def test_values_with_no_sane_use_are_refused_with_one_line(capsys, tmp_path):
+    """Counts and durations have upper bounds, named in the error; a directory or a YAML list
+    given as the scenario says so."""
+    listing = tmp_path / "list.yaml"
+    listing.write_text("- a\n- b\n")
+    out = ["--out", str(tmp_path)]
+    knee = ["simulate", "knee-self-paced", *out]
+    _one_line_error(
+        capsys, [*knee, "--scenario-text", "n_demonstrations: 1000000"], "n_demonstrations", "[2, 50]"
+    )
+    _one_line_error(
+        capsys,
+        ["simulate", "ankle-ilc", *out, "--scenario-text", "dmp: {repetitions: 100000}"],
+        "repetitions",
+    )
+    _one_line_error(capsys, [*knee, "--scenario", str(tmp_path)], "is a directory")
+    _one_line_error(capsys, [*knee, "--scenario", str(listing)], "must be a mapping of fields", "list.yaml")
+    _one_line_error(capsys, [*knee, "--scenario-text", "[1, 2]"], "the override text must be a mapping")
+
+
+@pytest.mark.parametrize(
+    "argv, fragment",
+    [
+        (
+            ["sweep", "knee-self-paced", "--patients", "1000000000"],
+            "--patients: must be a whole number in [1, 10000]",
+        ),
+        (["sweep", "knee-self-paced", "--patients", "-3"], "--patients"),
+        (["show", "hman", "--duration", "1e9"], "--duration: must be a number of seconds in (0, 3600]"),
+        (["show", "hman", "--duration", "nan"], "--duration"),
+    ],
+)
+def test_a_bad_count_or_duration_fails_in_milliseconds(tmp_path, argv, fragment):
+    """Checked before the experiments are imported: one line, exit 2, well under 2 s."""
+    import os
+    import subprocess
+    import sys
+    import time
+
+    start = time.monotonic()
+    result = subprocess.run(
+        [sys.executable, "-m", "rehab_drake.cli", *argv, "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        env=dict(os.environ, MPLBACKEND="Agg"),
+        timeout=60,
+    )
+    assert time.monotonic() - start < 2.0
+    assert result.returncode == 2 and result.stderr.count("\n") == 1 and fragment in result.stderr, (
+        result.stderr
+    )
+
+
+def test_the_sweeps_cluster_listens_on_loopback_only(monkeypatch, tmp_path):
+    """The LocalCluster a sweep starts binds its scheduler, workers and dashboard to 127.0.0.1."""
+    import dask.distributed
+
+    from rehab_drake.population import RunSweep
+
+    seen = {}
+
+    class Refused(Exception):
+        pass
+
+    def FakeCluster(**kwargs):
+        seen.update(kwargs)
+        raise Refused
+
+    monkeypatch.setattr(dask.distributed, "LocalCluster", FakeCluster)
+    with pytest.raises(Refused):
+        RunSweep("synthetic-self-paced", patients=1, grid=[], seed=0, workers=2, out=tmp_path, progress=False)
+    assert seen["host"] == "127.0.0.1" and seen["dashboard_address"].startswith("127.0.0.1:")

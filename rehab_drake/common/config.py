@@ -241,6 +241,8 @@ def _parse(kind: str, source, schema, child_name):
     None when it holds nothing (an empty file or override means no change)."""
     if kind == "filename":
         path = Path(source)
+        if path.is_dir():
+            raise ConfigError(f"scenario file {path} is a directory, not a YAML file")
         if not path.is_file():
             raise ConfigError(f"scenario file not found: {path}")
         text, label = path.read_text(encoding="utf-8"), str(path)
@@ -257,6 +259,11 @@ def _parse(kind: str, source, schema, child_name):
         node = node.get(child_name)
     if node is None:
         return None
+    if not isinstance(node, dict):
+        what = f"{label}" if kind == "filename" else "the override text"
+        raise ConfigError(
+            f"the scenario in {what} must be a mapping of fields (name: value), got {node!r}"[:300]
+        )
     _check_node(node, schema, "")
     return text
 

@@ -23,7 +23,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import TrajectorySource
 
-from rehab_drake.common.validation import check_choice, check_positive
+from rehab_drake.common.bounds import MAX_SHOW_DURATION
+from rehab_drake.common.validation import check_choice, check_in_range, check_positive
 from rehab_drake.common.visualization import (
     AddForceArrow,
     ApplyVisualization,
@@ -247,8 +248,8 @@ def RecordShowcase(name: str, path, duration: typing.Optional[float] = None, mes
     run. A run longer than the tour gets a tour that long (the robot moves to the end)."""
     meshcat = meshcat or MakeMeshcat()
     tour = SHOWCASES[name].length if name in SHOWCASES else None
-    if duration is not None:
-        check_positive("duration", duration, "s")
+    if duration is not None:  # a recording holds every frame in memory: at most an hour
+        check_in_range("duration", duration, 0.0, MAX_SHOW_DURATION, "s", lo_open=True)
     length = duration if duration is not None and tour is not None and duration > tour else None
     built = MakeShowcaseDiagram(name, meshcat=meshcat, length=length)
     simulator = Simulator(built.diagram)

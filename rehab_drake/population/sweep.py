@@ -19,9 +19,9 @@ or one from ``dask-jobqueue`` on SLURM). A killed worker's task is rescheduled b
 row is taken once, by key. Two commands start a local cluster by hand (the workers'
 profiler off: it samples every thread each 10 ms, 10-17 % of a run)::
 
-    .venv/bin/dask scheduler --port 8786 &
+    .venv/bin/dask scheduler --host 127.0.0.1 --port 8786 &
     DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False \\
-        .venv/bin/dask worker tcp://127.0.0.1:8786 --nworkers 2 --nthreads 1 &
+        .venv/bin/dask worker tcp://127.0.0.1:8786 --host 127.0.0.1 --nworkers 2 --nthreads 1 &
     rehab-drake sweep knee-self-paced --patients 8 --scheduler tcp://127.0.0.1:8786
 
 Results under ``out``: ``metrics.parquet`` and ``metrics.csv`` (one row per run: ``key``,
@@ -45,6 +45,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from rehab_drake.common.bounds import MAX_PATIENTS
 from rehab_drake.population.patients import Population
 
 #: The Dask setting of the workers' statistical profiler, off in the LocalCluster a sweep
@@ -181,8 +182,8 @@ def BuildTasks(
     from rehab_drake.diagrams.registry import GetExperiment
 
     experiment = GetExperiment(experiment_name)
-    if patients < 1:
-        raise ValueError(f"--patients must be >= 1, got {patients}")
+    if not 1 <= patients <= MAX_PATIENTS:
+        raise ValueError(f"--patients must be in [1, {MAX_PATIENTS}], got {patients}")
     base_dict = yaml.safe_load(base) if base else {}
     if base_dict is not None and not isinstance(base_dict, dict):
         raise ValueError(f"the base scenario text must be a YAML mapping, got {base!r}")
@@ -448,11 +449,14 @@ def RunSweep(
             # the workers' statistical profiler samples every thread each 10 ms: 10-17 % of
             # a knee run's time (measured), so it is off in the cluster started here
             with dask.config.set({WORKER_PROFILER: False}):
+                # on loopback only: the scheduler, the workers and the dashboard listen on
+                # 127.0.0.1 (anyone who reaches a Dask scheduler's port can run code as you)
                 cluster = LocalCluster(
                     n_workers=workers,
                     threads_per_worker=1,
                     processes=True,
-                    dashboard_address=":0",
+                    host="127.0.0.1",
+                    dashboard_address="127.0.0.1:0",
                     silence_logs=logging.ERROR,
                 )
         try:
@@ -461,9 +465,15 @@ def RunSweep(
             except (OSError, ValueError, TypeError) as e:
                 raise ValueError(f"cannot connect to the Dask scheduler {scheduler!r}: {e}") from None
             with client:
-                futures = [client.submit(RunTask, t, key=f"run-{t.key}", pure=False) for t in todo]
-                for future in as_completed(futures):
+                # each finished run is released once its row is stored: a worker lost later
+                # makes the scheduler redo only the runs that had not finished, not the
+                # results it held
+                running = as_completed(
+                    client.submit(RunTask, t, key=f"run-{t.key}", pure=False) for t in todo
+                )
+                for future in running:
                     take(future.result())
+                    future.release()
         finally:
             if cluster is not None:
                 cluster.close()

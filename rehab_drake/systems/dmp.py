@@ -57,7 +57,7 @@ class PhaseStoppingDmpParams:
     repetitions: int = 1
 
     def __post_init__(self):
-        check_int("repetitions", self.repetitions, 1)
+        check_int("repetitions", self.repetitions, 1, 1000)  # paper 001 runs 15; 1000 are hours
         check_positive("alpha_z", self.alpha_z)
         check_positive("alpha_x", self.alpha_x)
         check_non_negative("alpha_px", self.alpha_px)

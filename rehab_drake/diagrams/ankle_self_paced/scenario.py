@@ -132,7 +132,8 @@ class AnkleSelfPacedScenario:
         object.__setattr__(self, "amplitude", a)
         check_in_range("duration", self.duration, 1.0, 120.0, "s")
         check_int("n_basis", self.n_basis, 2, int(self.duration / self.rdmp.time_step))
-        check_int("n_demonstrations", self.n_demonstrations, 2)
+        # as the knee's: at most 50 healthy trials; the Gaussians bounded by the fit
+        check_int("n_demonstrations", self.n_demonstrations, 2, 50)
         check_int("n_components", self.n_components, 1)
         check_in_range("moment_spread", self.moment_spread, 0.0, 0.5)
         check_in_range("stage3_duration", self.stage3_duration, 0.0, 3600.0, "s", lo_open=True)

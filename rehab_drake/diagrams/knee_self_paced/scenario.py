@@ -158,7 +158,9 @@ class KneeSelfPacedScenario:
                 raise ValueError(f"{name}.time_step must equal rdmp.time_step ({self.rdmp.time_step})")
         check_visualization_config("visualization", self.visualization)
         check_int("random_seed", self.random_seed, 0, 2**32 - 1)
-        check_int("n_demonstrations", self.n_demonstrations, 2)
+        # at most 50 healthy trials (the paper's 5; 50 are 18 min of simulation); the
+        # Gaussians are bounded by the fit (10 samples each, fit_gmr)
+        check_int("n_demonstrations", self.n_demonstrations, 2, 50)
         check_int("n_components", self.n_components, 1)
         samples = int(round(self.path.duration / self.path.dt)) + 1
         check_int("n_basis", self.n_basis, 2, samples)

@@ -48,7 +48,7 @@ class SyntheticSelfPacedScenario:
 
     def __post_init__(self):
         check_in_range("duration", self.duration, 0.0, 3600.0, "s", lo_open=True)
-        check_int("n_demonstrations", self.n_demonstrations, 1)
+        check_int("n_demonstrations", self.n_demonstrations, 1, 50)  # as the knee's bounds
         check_int("n_components", self.n_components, 1)
         check_int("n_basis", self.n_basis, 2)
         check_int("random_seed", self.random_seed, 0, 2**32 - 1)
