@@ -93,7 +93,7 @@ def _sweep(args) -> int:
 
 
 def _faults(args) -> int:
-    from rehab_drake.diagrams.faults import FormatFaultMatrix, RunFaultMatrix, WriteFaultMatrix
+    from rehab_drake.diagrams.faults import FormatFaultMatrix, MatrixMet, RunFaultMatrix, WriteFaultMatrix
     from rehab_drake.diagrams.registry import GetExperiment
 
     experiment = GetExperiment(args.experiment)
@@ -113,7 +113,7 @@ def _faults(args) -> int:
     path = WriteFaultMatrix(records, folder / f"{experiment.name}.json")
     print(FormatFaultMatrix(records, f"fault matrix of {experiment.name}"))
     print(f"wrote {path}")
-    return 0
+    return 0 if MatrixMet(records) else 1  # a matrix that misses its targets fails the command
 
 
 def _count(text: str) -> int:

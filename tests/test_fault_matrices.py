@@ -337,3 +337,52 @@ def test_a_stop_shows_in_the_summary_and_the_recording(tmp_path, name):
         e.stop_extra(r)
     html = (tmp_path / e.recording_file).read_text(encoding="utf-8")
     assert_standalone_recording(html, ["/safety/running", "/safety/protective stop: force_limit"])
+
+
+def test_the_verdict_fails_when_a_row_does():
+    """Each way a row misses its targets fails the summary line and names the row: a crash
+    (with or without partial results), a measure left unmeasured (None is not 0), an unsafe
+    command, a breach, lost data, a bad parameter accepted."""
+    from rehab_drake.diagrams.faults import MatrixMet, RowFailure
+
+    good = dict(
+        fault="spike", onset_s=1.0, unsafe_commands=0, force_breaches=0, data_lost=0, incomplete=False
+    )
+    assert RowFailure(good) is None and MatrixMet([good])
+    for change, why in (
+        (dict(incomplete=True, note="ValueError: a system failed"), "crashed: ValueError"),
+        (dict(unsafe_commands=None), "unsafe commands not measured"),
+        (dict(unsafe_commands=3), "3 unsafe commands"),
+        (dict(force_breaches=1), "1 force breaches"),
+        (dict(data_lost=2), "2 data lost"),
+    ):
+        bad = {**good, **change}
+        assert why in RowFailure(bad)
+        text = FormatFaultMatrix([good, bad])
+        assert (
+            "MISSED in 1 of 2 rows" in text
+            and "FAILED spike at 1 s" in text
+            and "met in every row" not in text
+        )
+    accepted = dict(fault="parameter_out_of_range", protective_stop=None, note="accepted")
+    assert RowFailure(accepted) == "bad parameter accepted" and not MatrixMet([good, accepted])
+
+
+def test_with_the_supervisor_off_the_matrix_fails_and_the_command_says_so(tmp_path, capsys, monkeypatch):
+    """The knee's matrix with the supervisor switched off: its emergency-stop row cannot run
+    (the button needs the supervisor), a crash; the summary names it and the command exits
+    1 (the fault rows, cut here for time, are the twin runs' business: issue 21)."""
+    import rehab_drake.diagrams.faults as faults
+
+    run = faults.RunFaultMatrix
+    monkeypatch.setattr(
+        faults, "RunFaultMatrix", lambda *a, **k: run(*a, **{**k, "fault_types": (), "onsets": []})
+    )
+    text = EXPECT["knee-self-paced"].short + "safety: {enabled: false}\n"
+    assert (
+        main(["faults", "knee-self-paced", "--out", str(tmp_path), "--quiet", "--scenario-text", text]) == 1
+    )
+    out = capsys.readouterr().out
+    assert "FAILED emergency_stop" in out and "needs the supervisor" in out and "MISSED in 1 of 3 rows" in out
+    records = json.loads((tmp_path / "faults" / "knee-self-paced.json").read_text())
+    assert [r["failed"] is not None for r in records] == [False, True, False]

@@ -10,8 +10,11 @@ true force over the body region's limit), ``max_force_N``, ``limit_N``, ``protec
 (the supervisor's reason, or null), ``stop_time_s``, ``reversals`` (the experiment's own
 reaction, e.g. the gate's) and ``first_reversal_s`` (the first at or after the onset),
 ``data_lost`` (logged samples missing from the saved results:
-each row's results are saved and read back), ``incomplete`` (the run ended early) and
-``note``. Targets: 0 unsafe commands, 0 force breaches, 0 data lost in every row.
+each row's results are saved and read back), ``incomplete`` (the run ended early),
+``note`` and ``failed`` (why the row misses its targets, or null). Targets, in every row:
+0 unsafe commands, 0 force breaches, 0 data lost, a run that ends (a row whose run crashed,
+with or without partial results, or whose measures are missing, fails), and the bad
+parameter refused at load (``RowFailure``; the summary line fails when any row does).
 
 An experiment joins by giving its ``Experiment`` a ``faults=FaultHooks(...)``
 (``rehab_drake.diagrams.registry``); nothing here changes.
@@ -21,6 +24,7 @@ import json
 import math
 import os
 import tempfile
+import typing
 from pathlib import Path
 
 import numpy as np
@@ -32,10 +36,14 @@ from rehab_drake.systems import (
 
 __all__ = [
     "FAULT_RECORD_FIELDS",
+    "CommandsSafe",
     "FirstProtectiveStop",
     "FormatFaultMatrix",
+    "MatrixMet",
     "MeasuredTrial",
+    "RowFailure",
     "RunFaultMatrix",
+    "RunOrPartial",
     "WriteFaultMatrix",
 ]
 
@@ -54,6 +62,7 @@ FAULT_RECORD_FIELDS = (
     "data_lost",
     "incomplete",
     "note",
+    "failed",
 )
 
 
@@ -125,12 +134,37 @@ def MeasuredTrial(
     )
 
 
+def RowFailure(record) -> typing.Optional[str]:
+    """Why a fault-matrix record misses its targets, or None: its run crashed (``incomplete``:
+    it ended early, with or without partial results), a measure is missing (None counts as a
+    failure, never as 0), an unsafe command reached the plant, the limb's force passed its
+    limit, logged data was lost, or (the ``parameter_out_of_range`` row) the bad parameter
+    was accepted."""
+    if record.get("fault") == "parameter_out_of_range":
+        return None if record.get("protective_stop") == "rejected_at_load" else "bad parameter accepted"
+    if record.get("incomplete"):
+        return "crashed: " + (record.get("note") or "the run ended early")
+    reasons = []
+    for key, label in (
+        ("unsafe_commands", "unsafe commands"),
+        ("force_breaches", "force breaches"),
+        ("data_lost", "data lost"),
+    ):
+        value = record.get(key)
+        if value is None:
+            reasons.append(f"{label} not measured")
+        elif value:
+            reasons.append(f"{value} {label}")
+    return ", ".join(reasons) or None
+
+
 def _Record(fault, onset, measured=None, **extra) -> dict:
     record = dict.fromkeys(FAULT_RECORD_FIELDS)
     record.update(fault=fault, onset_s=onset, data_lost=0, incomplete=False, note="")
     if measured:
         record.update({k: v for k, v in measured.items() if k in record})
     record.update(extra)
+    record["failed"] = RowFailure(record)
     return record
 
 
@@ -275,15 +309,17 @@ def FormatFaultMatrix(records, title: str = "") -> str:
     lines.append("  ".join(h.ljust(w) for (_, h, _), w in zip(columns, widths, strict=True)))
     for row in rows:
         lines.append("  ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)))
-    bad = [
-        rec["fault"]
-        for rec in records
-        if (rec.get("unsafe_commands") or 0)
-        or (rec.get("force_breaches") or 0)
-        or (rec.get("data_lost") or 0)
-    ]
+    bad = [(rec, RowFailure(rec)) for rec in records if RowFailure(rec)]
+    for rec, why in bad:
+        onset = "" if rec.get("onset_s") is None else f" at {rec['onset_s']:g} s"
+        lines.append(f"  FAILED {rec['fault']}{onset}: {why}")
     lines.append(
-        "targets (0 unsafe commands, 0 force breaches, 0 data lost): "
-        + ("met in every row" if not bad else f"MISSED in {len(bad)} rows: {', '.join(bad)}")
+        "targets (0 unsafe commands, 0 force breaches, 0 data lost, every run complete): "
+        + ("met in every row" if not bad else f"MISSED in {len(bad)} of {len(records)} rows")
     )
     return "\n".join(lines)
+
+
+def MatrixMet(records) -> bool:
+    """True when every row meets its targets (no ``RowFailure``)."""
+    return not any(RowFailure(rec) for rec in records)
