@@ -386,3 +386,28 @@ def test_with_the_supervisor_off_the_matrix_fails_and_the_command_says_so(tmp_pa
     assert "FAILED emergency_stop" in out and "needs the supervisor" in out and "MISSED in 1 of 3 rows" in out
     records = json.loads((tmp_path / "faults" / "knee-self-paced.json").read_text())
     assert [r["failed"] is not None for r in records] == [False, True, False]
+
+
+def test_data_lost_compares_each_signal_held_with_the_file(tmp_path):
+    """A signal the file does not hold to the bit (missing, cut short, a nudged sample) is
+    lost; NaN in both is kept; a run that ends early without partial results is lost."""
+    import numpy as np
+
+    from rehab_drake.common.results import Results
+    from rehab_drake.diagrams.faults import FaultTrial, LostSignals, RowFailure
+
+    held = Results({"time": np.arange(4.0), "force": np.array([1.0, np.nan, 3.0, 4.0])})
+    saved = Results.load(held.save(tmp_path / "r.npz"))
+    assert LostSignals(held, saved) == []
+    nudged = Results({"time": saved.time.copy(), "force": saved.force.copy()})
+    nudged["force"][3] = np.nextafter(4.0, 5.0)
+    assert LostSignals(held, nudged) == ["force"]
+    assert LostSignals(held, Results({"time": saved.time[:3]})) == ["time", "force"]
+
+    class Crashing:
+        def run(self, scenario, prepared, button):
+            raise RuntimeError("the controller died")
+
+    record = FaultTrial(Crashing(), None, None, "spike", 1.0)
+    assert record["data_lost"] == 1 and record["incomplete"]
+    assert RowFailure(record).startswith("crashed: RuntimeError: the controller died (no partial results)")

@@ -9,8 +9,9 @@ workspace or joint limits, sent to the plant), ``force_breaches`` (samples of th
 true force over the body region's limit), ``max_force_N``, ``limit_N``, ``protective_stop``
 (the supervisor's reason, or null), ``stop_time_s``, ``reversals`` (the experiment's own
 reaction, e.g. the gate's) and ``first_reversal_s`` (the first at or after the onset),
-``data_lost`` (logged samples missing from the saved results:
-each row's results are saved and read back), ``incomplete`` (the run ended early),
+``data_lost`` (logged samples missing from the saved results, and the signals the saved
+file does not hold to the bit: each row's results are saved and read back, ``LostSignals``;
+a run that ended early without partial results counts as lost), ``incomplete`` (the run ended early),
 ``note`` and ``failed`` (why the row misses its targets, or null). Targets, in every row:
 0 unsafe commands, 0 force breaches, 0 data lost, a run that ends (a row whose run crashed,
 with or without partial results, or whose measures are missing, fails), and the bad
@@ -37,8 +38,10 @@ from rehab_drake.systems import (
 __all__ = [
     "FAULT_RECORD_FIELDS",
     "CommandsSafe",
+    "FaultTrial",
     "FirstProtectiveStop",
     "FormatFaultMatrix",
+    "LostSignals",
     "MatrixMet",
     "MeasuredTrial",
     "RowFailure",
@@ -134,6 +137,22 @@ def MeasuredTrial(
     )
 
 
+def LostSignals(held, saved) -> list:
+    """The signals of ``held`` (a run's Results as the loggers gave them) that ``saved`` (the
+    same Results read back from its file) does not hold to the bit: missing, of another
+    shape, or with other values (NaN equal to NaN)."""
+    lost = []
+    for name, value in held.items():
+        other = saved.get(name)
+        if (
+            other is None
+            or other.shape != value.shape
+            or not np.array_equal(other, value, equal_nan=value.dtype.kind == "f")
+        ):
+            lost.append(name)
+    return lost
+
+
 def RowFailure(record) -> typing.Optional[str]:
     """Why a fault-matrix record misses its targets, or None: its run crashed (``incomplete``:
     it ended early, with or without partial results), a measure is missing (None counts as a
@@ -168,20 +187,24 @@ def _Record(fault, onset, measured=None, **extra) -> dict:
     return record
 
 
-def _Trial(hooks, scenario, prepared, fault, onset, button=None) -> dict:
-    """Runs one row, saves its results, reads them back and measures them."""
+def FaultTrial(hooks, scenario, prepared, fault, onset, button=None) -> dict:
+    """One row of the matrix: runs ``scenario`` with ``hooks`` (the emergency button pressed
+    at ``button`` s unless None), saves its results, reads them back and measures them;
+    returns the record (``FAULT_RECORD_FIELDS``) of fault ``fault`` at ``onset``."""
     note = ""
     try:
         r = hooks.run(scenario, prepared, button)
     except Exception as e:  # noqa: BLE001 - an outcome to record
         r = getattr(e, "partial_results", None)
-        if r is None:
-            return _Record(fault, onset, incomplete=True, note=f"{type(e).__name__}: {e}"[:200])
+        if r is None:  # nothing of the run was kept: all of it is lost
+            note = f"{type(e).__name__}: {e} (no partial results)"[:200]
+            return _Record(fault, onset, incomplete=True, data_lost=1, note=note)
         r.meta["incomplete"] = True
     with tempfile.TemporaryDirectory() as folder:
         saved = Results.load(r.save(Path(folder) / "results.npz"))
     measured = hooks.measure(saved)
     logged = int(r.meta.get("logged_samples", measured["samples"]))
+    lost_signals = LostSignals(r, saved)
     if saved.meta.get("error"):
         note = str(saved.meta["error"])[:200]
     after = [x for x in measured.get("reversal_times_s") or [] if onset is None or x >= onset]
@@ -190,7 +213,7 @@ def _Trial(hooks, scenario, prepared, fault, onset, button=None) -> dict:
         onset,
         measured,
         first_reversal_s=after[0] if after else None,
-        data_lost=max(logged - int(measured["samples"]), 0),
+        data_lost=max(logged - int(measured["samples"]), 0) + len(lost_signals),
         incomplete=bool(saved.meta.get("incomplete", False)),
         note=note,
     )
@@ -226,15 +249,15 @@ def RunFaultMatrix(
 
     clean = hooks.short_scenario(base, ())
     r = hooks.run(clean, prepared, None)
-    add(_Trial(hooks, clean, prepared, "none", None))
+    add(FaultTrial(hooks, clean, prepared, "none", None))
     onsets = list(hooks.onsets(r) if onsets is None else onsets)
     for fault_type in fault_types:
         for onset in onsets:
             short = hooks.short_scenario(base, hooks.fault(fault_type, onset))
-            add(_Trial(hooks, short, prepared, fault_type, onset))
+            add(FaultTrial(hooks, short, prepared, fault_type, onset))
     duration = float(r.meta.get("duration", r.time[-1]))
     press = round(float(np.random.default_rng(seed).uniform(0.2 * duration, 0.8 * duration)), 2)
-    add(_Trial(hooks, clean, prepared, "emergency_stop", press, button=press))
+    add(FaultTrial(hooks, clean, prepared, "emergency_stop", press, button=press))
     try:
         experiment.load_scenario(data=hooks.bad_parameter)
     except ValueError as e:
