@@ -313,6 +313,7 @@ def _EarlyChecks(argv) -> None:
 
 
 def main(argv=None) -> int:
+    script = argv is None  # the command line itself (not a caller in Python)
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv
     try:
@@ -326,20 +327,39 @@ def main(argv=None) -> int:
     except _UsageError as e:
         print(f"{PROG}: error: {e}", file=sys.stderr)
         return 2
-    except (ValueError, OSError) as e:
-        if debug:
-            raise
-        print(f"{PROG}: error: {e}", file=sys.stderr)
-        return 2
     except KeyboardInterrupt as e:
         # a run stopped by Ctrl-C or SIGTERM has saved what it logged (marked incomplete)
+        import signal
+
         from rehab_drake.common.interrupt import ExitStatus
 
-        written = ", ".join(str(p) for p in getattr(e, "written", ()))
-        print(
-            f"{PROG}: interrupted" + (f"; partial results in {written}" if written else ""), file=sys.stderr
-        )
+        if script:  # the process ends now: a further Ctrl-C must not kill it on its way out
+            for s in (signal.SIGINT, signal.SIGTERM):
+                signal.signal(s, signal.SIG_IGN)
+        print(f"{PROG}: interrupted" + _Written(e), file=sys.stderr)
         return ExitStatus(e)
+    except Exception as e:
+        if debug:
+            raise
+        if getattr(e, "during_run", False):  # the run failed (a system raised): not bad input
+            print(
+                f"{PROG}: error: the run failed: {type(e).__name__}: {e}"[:2000] + _Written(e),
+                file=sys.stderr,
+            )
+            return 1
+        if isinstance(e, (ValueError, OSError)):
+            print(f"{PROG}: error: {e}", file=sys.stderr)
+            return 2
+        raise
+
+
+def _Written(error) -> str:
+    """ "; results in FILES" for the files a failed or interrupted run saved (``written``)."""
+    written = [str(p) for p in getattr(error, "written", ())]
+    if not written:
+        return ""
+    partial = all(p.endswith(".partial.npz") for p in written)
+    return f"; {'partial results' if partial else 'wrote'} in {', '.join(written)}"
 
 
 if __name__ == "__main__":

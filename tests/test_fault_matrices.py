@@ -411,3 +411,18 @@ def test_data_lost_compares_each_signal_held_with_the_file(tmp_path):
     record = FaultTrial(Crashing(), None, None, "spike", 1.0)
     assert record["data_lost"] == 1 and record["incomplete"]
     assert RowFailure(record).startswith("crashed: RuntimeError: the controller died (no partial results)")
+
+
+def test_an_emergency_stop_row_that_did_not_stop_fails():
+    from rehab_drake.diagrams.faults import RowFailure
+
+    row = dict(
+        fault="emergency_stop",
+        onset_s=5.0,
+        unsafe_commands=0,
+        force_breaches=0,
+        data_lost=0,
+        incomplete=False,
+    )
+    assert RowFailure({**row, "protective_stop": "emergency_button"}) is None
+    assert "did not stop" in RowFailure({**row, "protective_stop": None})

@@ -101,3 +101,20 @@ def test_a_bad_out_fails_in_one_line_before_any_simulation(tmp_path, command):
     assert result.stderr.startswith("rehab-drake: error: --out must be a folder")
     assert time.monotonic() - start < 2.0  # checked before the experiments are even imported
     assert Path(a_file).read_text() == "not a folder"
+
+
+def test_a_second_interrupt_waits_for_the_partial_results_to_be_saved(tmp_path):
+    """Ctrl-C twice in quick succession (an impatient user): the second one, whether it
+    comes while the logs are collected and saved (then it is noted and waits) or after,
+    neither cuts the save short nor kills the process on its way out."""
+    process = _Start("ankle-ilc", "dmp: {repetitions: 40}", tmp_path)
+    _WaitUnderWay(process)
+    time.sleep(3.0)  # a few thousand samples: their collection (the pose of each) takes a while
+    process.send_signal(signal.SIGINT)
+    time.sleep(0.05)
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=120)
+    assert process.returncode == 130, err
+    assert err.strip().endswith("results.partial.npz"), err
+    r = Results.load(tmp_path / "ankle_ilc" / "results.partial.npz")
+    assert r.incomplete and len(r["time"]) > 10

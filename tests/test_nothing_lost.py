@@ -28,7 +28,7 @@ def test_save_is_atomic(tmp_path, monkeypatch):
     assert [p.name for p in tmp_path.iterdir()] == ["r.npz"]
 
 
-def test_an_exception_in_a_system_saves_the_logs_so_far(tmp_path, monkeypatch):
+def test_an_exception_in_a_system_saves_the_logs_so_far(tmp_path, monkeypatch, capsys):
     """The supervisor raises 2 s into stage 3: the file holds stage 1 and stage 3 so far."""
     import rehab_drake.systems.safety_supervisor as supervisor_module
     from rehab_drake.systems.safety_supervisor import SafetySupervisor
@@ -45,19 +45,22 @@ def test_an_exception_in_a_system_saves_the_logs_so_far(tmp_path, monkeypatch):
             super()._update(context, discrete_state)
 
     monkeypatch.setattr(supervisor_module, "SafetySupervisor", Failing)  # what AddWrenchSupervisor builds
-    with pytest.raises(RuntimeError, match="a system failed"):
-        main(
-            [
-                "simulate",
-                "knee-self-paced",
-                "--out",
-                str(tmp_path),
-                "--quiet",
-                "--no-record",
-                "--scenario-text",
-                SHORT,
-            ]
-        )
+    args = [
+        "simulate",
+        "knee-self-paced",
+        "--out",
+        str(tmp_path),
+        "--quiet",
+        "--no-record",
+        "--scenario-text",
+        SHORT,
+    ]
+    assert main(args) == 1  # the run failed: exit 1, one line saying why and where its logs are
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(
+        "rehab-drake: error: the run failed: RuntimeError: a system failed"
+    )
+    assert err[0].endswith(f"partial results in {tmp_path / 'knee_self_paced' / 'results.partial.npz'}")
     assert not (tmp_path / "knee_self_paced" / "results.npz").exists()
     r = Results.load(tmp_path / "knee_self_paced" / "results.partial.npz")
     assert r.incomplete and "RuntimeError: a system failed" in r.meta["error"]

@@ -16,11 +16,12 @@ called at each control step, so the exception comes within one step.
 import contextlib
 import os
 import signal
+import sys
 import tempfile
 import threading
 from pathlib import Path
 
-__all__ = ["CheckOutputFolder", "ExitStatus", "SaveOnInterrupt", "Terminated"]
+__all__ = ["CheckOutputFolder", "DeferInterrupts", "ExitStatus", "SaveOnInterrupt", "Terminated"]
 
 
 class Terminated(KeyboardInterrupt):
@@ -40,23 +41,66 @@ def ExitStatus(error: BaseException) -> int:
     return 128 + int(getattr(error, "signum", signal.SIGINT))
 
 
+_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+#: Shared by nested ``SaveOnInterrupt`` blocks: how deep, and whether one has raised (then
+#: every block ignores further signals until the outermost ends).
+_STATE = {"depth": 0, "raised": False}
+
+
+def _Raise(signum: int):
+    raise KeyboardInterrupt() if signum == signal.SIGINT else Terminated(signum)
+
+
 @contextlib.contextmanager
 def SaveOnInterrupt():
-    """Within the block SIGTERM raises ``Terminated`` (a KeyboardInterrupt); the previous
-    handler comes back after it. Outside the main thread (where Python cannot set a
-    handler, e.g. in a Dask worker's thread) the block runs unchanged."""
+    """Within the block SIGTERM raises ``Terminated`` and SIGINT KeyboardInterrupt, once:
+    after the first, further SIGINTs and SIGTERMs are noted on stderr and ignored, so the
+    saving of what was logged that the first one starts is not cut short by a second
+    Ctrl-C. The previous handlers come back after the block. Outside the main thread
+    (where Python cannot set a handler, e.g. in a Dask worker's thread) the block runs
+    unchanged."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
 
     def handler(signum, frame):
-        raise Terminated(signum)
+        if _STATE["raised"]:
+            sys.stderr.write("rehab-drake: saving what was logged; the run ends when it is saved\n")
+            return
+        _STATE["raised"] = True
+        _Raise(signum)
 
-    previous = signal.signal(signal.SIGTERM, handler)
+    previous = {s: signal.signal(s, handler) for s in _SIGNALS}
+    _STATE["depth"] += 1
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        _STATE["depth"] -= 1
+        if not _STATE["depth"]:
+            _STATE["raised"] = False  # the outermost block is done: the next run starts afresh
+        for s, h in previous.items():
+            signal.signal(s, h)
+
+
+@contextlib.contextmanager
+def DeferInterrupts(reraise: bool = True):
+    """Within the block SIGINT and SIGTERM wait: a save it protects is not cut short. With
+    ``reraise`` the first one that came is raised when the block ends (as
+    ``SaveOnInterrupt`` would have raised it); without, it is dropped (the block runs while
+    an interrupt is already being handled). Outside the main thread the block runs
+    unchanged."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    came = []
+    previous = {s: signal.signal(s, lambda signum, frame: came.append(signum)) for s in _SIGNALS}
+    try:
+        yield
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+    if came and reraise:
+        _Raise(came[0])
 
 
 def CheckOutputFolder(path, option: str = "--out", create: bool = True) -> Path:

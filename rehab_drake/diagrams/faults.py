@@ -155,14 +155,17 @@ def LostSignals(held, saved) -> list:
 
 def RowFailure(record) -> typing.Optional[str]:
     """Why a fault-matrix record misses its targets, or None: its run crashed (``incomplete``:
-    it ended early, with or without partial results), a measure is missing (None counts as a
-    failure, never as 0), an unsafe command reached the plant, the limb's force passed its
-    limit, logged data was lost, or (the ``parameter_out_of_range`` row) the bad parameter
-    was accepted."""
+    it ended early, with or without partial results), the emergency button did not stop the
+    robot (the ``emergency_stop`` row), a measure is missing (None counts as a failure,
+    never as 0), an unsafe command reached the plant, the limb's force passed its limit,
+    logged data was lost, or (the ``parameter_out_of_range`` row) the bad parameter was
+    accepted."""
     if record.get("fault") == "parameter_out_of_range":
         return None if record.get("protective_stop") == "rejected_at_load" else "bad parameter accepted"
     if record.get("incomplete"):
         return "crashed: " + (record.get("note") or "the run ended early")
+    if record.get("fault") == "emergency_stop" and record.get("protective_stop") != "emergency_button":
+        return f"the emergency button did not stop the robot (stop: {record.get('protective_stop')})"
     reasons = []
     for key, label in (
         ("unsafe_commands", "unsafe commands"),

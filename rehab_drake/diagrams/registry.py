@@ -172,9 +172,11 @@ def RunToFiles(experiment: Experiment, scenario, out, record: bool = True, progr
 
     Interrupted (an exception in a system, Ctrl-C, SIGTERM: ``SaveOnInterrupt``), it saves
     what was logged as ``results[_tag].partial.npz``, beside and never over a complete
-    result, and re-raises; the exception's ``written`` lists the file. A complete run
-    removes the partial file an earlier interrupted run left."""
-    from rehab_drake.common.interrupt import CheckOutputFolder, SaveOnInterrupt
+    result, and re-raises; the exception's ``written`` lists the file (a second interrupt
+    waits for the save). An interrupt after the run waits for ``results[_tag].npz`` to be
+    saved; ``written`` then lists it and what else was written. A complete run removes the
+    partial file an earlier interrupted run left."""
+    from rehab_drake.common.interrupt import CheckOutputFolder, DeferInterrupts, SaveOnInterrupt
 
     complete, partial, recording = experiment.ResultFiles(scenario, out)
     folder = CheckOutputFolder(complete.parent)
@@ -191,16 +193,25 @@ def RunToFiles(experiment: Experiment, scenario, out, record: bool = True, progr
             logged = getattr(e, "partial_results", None)
             if logged is not None:
                 logged.meta["incomplete"] = True
-                e.written = [logged.save(partial)]
+                with DeferInterrupts(reraise=False):  # a second Ctrl-C waits for the save
+                    e.written = [logged.save(partial)]
+            e.during_run = True  # the run failed, not its input (the command line's exit 1)
             raise
-        files = [results.save(complete)]
-        partial.unlink(missing_ok=True)
-        metrics = experiment.measure(results, scenario)
-        files += list(experiment.write_figures(results, metrics, folder))
-        if meshcat is not None:
-            from rehab_drake.common.visualization import SaveRecording
+        files = []
+        try:
+            with DeferInterrupts():  # an interrupt during the save comes after it
+                files.append(results.save(complete))
+                partial.unlink(missing_ok=True)
+            metrics = experiment.measure(results, scenario)
+            files += list(experiment.write_figures(results, metrics, folder))
+            if meshcat is not None:
+                from rehab_drake.common.visualization import SaveRecording
 
-            files.append(SaveRecording(meshcat, recording))
+                files.append(SaveRecording(meshcat, recording))
+        except BaseException as e:  # the complete results are saved: say where
+            e.written = list(files)
+            e.during_run = True
+            raise
     return "\n".join([experiment.summary(metrics)] + [f"  wrote {f}" for f in files])
 
 

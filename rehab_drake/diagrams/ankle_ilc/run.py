@@ -90,6 +90,10 @@ def RunAnkleIlc(
             if end == limit and supervisor is not None and supervisor.IsStopped(supervisor_context):
                 stop = supervisor.GetStopTime(supervisor_context)
                 end = min(limit, stop + scenario.safety.rest_time + STOP_TAIL)
+        wall = time.perf_counter() - start
+        bar(scenario.duration)
+        # collected inside the try: an interrupt now still leaves with the partial results
+        return _CollectResults(built, root, scenario, finished, wall)
     except BaseException as e:
         try:
             e.partial_results = _CollectResults(built, root, scenario, finished, time.perf_counter() - start)
@@ -100,9 +104,6 @@ def RunAnkleIlc(
     finally:
         if meshcat is not None:
             meshcat.StopRecording()
-    wall = time.perf_counter() - start
-    bar(scenario.duration)
-    return _CollectResults(built, root, scenario, finished, wall)
 
 
 def _CollectResults(built, root, scenario: AnkleIlcScenario, finished: bool, wall: float) -> Results:

@@ -69,6 +69,8 @@ def RunEtsMarseVdcOnce(
             meshcat,
             scenario.record_fps,
         )
+        # collected inside the try: an interrupt now still leaves with the partial results
+        return _Collect(built, root, scenario, dict(meta, wall_seconds=wall, realtime_rate=end / wall))
     except BaseException as e:
         try:
             r = _Collect(built, root, scenario, meta)
@@ -77,8 +79,6 @@ def RunEtsMarseVdcOnce(
         except Exception:  # noqa: BLE001 - the original error matters more
             pass
         raise
-    meta.update(wall_seconds=wall, realtime_rate=end / wall)
-    return _Collect(built, root, scenario, meta)
 
 
 def _Collect(built, root, scenario: EtsMarseVdcScenario, meta: dict) -> Results:

@@ -54,14 +54,15 @@ def RunHmanPath(
             meshcat,
             scenario.record_fps,
         )
+        # collected inside the try: an interrupt now still leaves with the partial results
+        r = _Results(built, root, scenario)
+        r.meta.update(wall_s=float(wall), realtime_factor=float(root.get_time() / wall))
+        return r
     except BaseException as e:
         partial = _Results(built, root, scenario)
         partial.meta.update(incomplete=True, error=f"{type(e).__name__}: {e}"[:500], wall_s=float("nan"))
         e.partial_results = partial
         raise
-    r = _Results(built, root, scenario)
-    r.meta.update(wall_s=float(wall), realtime_factor=float(root.get_time() / wall))
-    return r
 
 
 def _Results(built, root, scenario: HmanPathScenario) -> Results:

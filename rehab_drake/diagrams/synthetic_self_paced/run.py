@@ -42,23 +42,27 @@ def RunSyntheticSelfPaced(
         results[f"gmr_{key}"] = value
     try:
         SimulateTo(simulator, scenario.duration, "impaired synthetic limb", progress)
+        # collected inside the try: an interrupt now still leaves with the partial results
+        _Logs(results, loggers, simulator.get_context())
+        results["mu"] = results["expected_force"][:, 0]
+        results["sigma"] = results["expected_force"][:, 1]
+        results.meta["wall_s"] = time.perf_counter() - start
+        return results
     except BaseException as e:
         _Logs(results, loggers, simulator.get_context())
         results.meta.update(incomplete=True, error=f"{type(e).__name__}: {e}"[:500])
         e.partial_results = results
         raise
-    _Logs(results, loggers, simulator.get_context())
-    results["mu"] = results["expected_force"][:, 0]
-    results["sigma"] = results["expected_force"][:, 1]
-    results.meta["wall_s"] = time.perf_counter() - start
-    return results
 
 
 def _Logs(results: Results, loggers: dict, context) -> None:
-    for name, logger in loggers.items():
-        log = logger.FindLog(context)
-        results["time"] = log.sample_times()
-        data = log.data()
+    """Every logger's samples into ``results``, all cut to the shortest (a run interrupted
+    while the loggers publish one instant may leave some a sample ahead)."""
+    logs = {name: logger.FindLog(context) for name, logger in loggers.items()}
+    T = min(log.num_samples() for log in logs.values())
+    for name, log in logs.items():
+        results["time"] = log.sample_times()[:T]
+        data = log.data()[:, :T]
         results[name] = data[0] if data.shape[0] == 1 else data.T
 
 
