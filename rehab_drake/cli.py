@@ -269,13 +269,15 @@ def MakeParser() -> argparse.ArgumentParser:
 
 
 def _Option(argv, name: str) -> typing.Optional[str]:
-    """The value of option ``name`` in ``argv`` (``--name X`` or ``--name=X``), or None."""
+    """The value of option ``name`` in ``argv`` (``--name X`` or ``--name=X``), the last one
+    given as argparse takes it, or None."""
+    value = None
     for i, arg in enumerate(argv):
         if arg == name and i + 1 < len(argv):
-            return argv[i + 1]
-        if arg.startswith(f"{name}="):
-            return arg[len(name) + 1 :]
-    return None
+            value = argv[i + 1]
+        elif arg.startswith(f"{name}="):
+            value = arg[len(name) + 1 :]
+    return value
 
 
 def _EarlyChecks(argv) -> None:

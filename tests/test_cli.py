@@ -188,3 +188,19 @@ def test_the_sweeps_cluster_listens_on_loopback_only(monkeypatch, tmp_path):
     with pytest.raises(Refused):
         RunSweep("synthetic-self-paced", patients=1, grid=[], seed=0, workers=2, out=tmp_path, progress=False)
     assert seen["host"] == "127.0.0.1" and seen["dashboard_address"].startswith("127.0.0.1:")
+
+
+def test_the_last_out_is_the_one_checked(tmp_path, capsys):
+    """As argparse takes the last ``--out``, so does the early check."""
+    a_file = tmp_path / "a_file"
+    a_file.write_text("x")
+    argv = [
+        "simulate",
+        "synthetic-self-paced",
+        "--out",
+        str(a_file),
+        "--out",
+        str(tmp_path),
+        "--print-scenario",
+    ]
+    assert main(argv) == 0 and "duration" in capsys.readouterr().out

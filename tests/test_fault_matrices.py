@@ -426,3 +426,7 @@ def test_an_emergency_stop_row_that_did_not_stop_fails():
     )
     assert RowFailure({**row, "protective_stop": "emergency_button"}) is None
     assert "did not stop" in RowFailure({**row, "protective_stop": None})
+
+
+def test_an_empty_matrix_formats():
+    assert "met in every row" in FormatFaultMatrix([])

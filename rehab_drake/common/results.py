@@ -36,6 +36,8 @@ class Results(dict):
     def __setitem__(self, key, value):
         if not isinstance(key, str) or not key.isidentifier():
             raise ValueError(f"result names must be identifiers, got {key!r}")
+        if key.startswith("meta__"):  # the file keeps the meta entries under this prefix
+            raise ValueError(f"result names must not start with 'meta__', got {key!r}")
         super().__setitem__(key, np.asarray(value))
 
     def __getattr__(self, name):
@@ -86,12 +88,14 @@ class Results(dict):
         them apart). Part names are identifiers without a double underscore. ``meta``
         (optional) holds entries of the whole."""
         for name in parts:
-            if not name.isidentifier() or "__" in name:
-                raise ValueError(f"part names must be identifiers without '__', got {name!r}")
+            if not name.isidentifier() or "__" in name or name == "meta":
+                raise ValueError(
+                    f"part names must be identifiers without '__', other than 'meta', got {name!r}"
+                )
         arrays = {f"{name}__{k}": v for name, r in parts.items() for k, v in r.items()}
         entries = {f"{name}__{k}": v for name, r in parts.items() for k, v in r.meta.items()}
-        entries["parts"] = ",".join(parts)
         entries.update(meta or {})
+        entries["parts"] = ",".join(parts)  # last: a meta entry cannot change the part list
         return cls(arrays, entries)
 
     def Parts(self) -> dict:

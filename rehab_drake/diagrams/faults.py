@@ -330,7 +330,7 @@ def FormatFaultMatrix(records, title: str = "") -> str:
         return fmt.format(v)
 
     rows = [[cell(rec, k, f) for k, _, f in columns] for rec in records]
-    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, (_, h, _) in enumerate(columns)]
+    widths = [max([len(h)] + [len(r[i]) for r in rows]) for i, (_, h, _) in enumerate(columns)]
     lines = [title] if title else []
     lines.append("  ".join(h.ljust(w) for (_, h, _), w in zip(columns, widths, strict=True)))
     for row in rows:

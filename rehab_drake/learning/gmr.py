@@ -83,6 +83,10 @@ class GmrModel:
                 f"weights (M,), means (M, 2) and covariances (M, 2, 2) expected, got "
                 f"{weights.shape}, {means.shape}, {covariances.shape}"
             )
+        if not (np.all(np.isfinite(weights)) and np.all(weights > 0) and abs(weights.sum() - 1.0) < 1e-6):
+            raise ValueError(f"weights must be finite, > 0 and sum to 1, got {weights}")
+        if not (np.all(np.isfinite(means)) and np.all(np.isfinite(covariances))):
+            raise ValueError("means and covariances must be finite (no NaN or inf)")
         gm = GaussianMixture(n_components=weights.size, covariance_type="full")
         gm.weights_, gm.means_, gm.covariances_ = weights.copy(), means.copy(), covariances.copy()
         # what scikit-learn's own score_samples and predict read: the precisions' Cholesky
