@@ -103,14 +103,25 @@ def _faults(args) -> int:
     from rehab_drake.common.interrupt import CheckOutputFolder
 
     folder = CheckOutputFolder(Path(args.out) / "faults")
-    echo = None
-    if not args.quiet:
+    partial = folder / f"{experiment.name}.partial.json"
+    done = []
 
-        def echo(record):
+    def echo(record):
+        # every finished row kept as it comes (beside, never over, a complete matrix): an
+        # interrupted matrix leaves its rows in <experiment>.partial.json
+        done.append(record)
+        WriteFaultMatrix(done, partial)
+        if not args.quiet:
             print(f"  done: {record['fault']} at {record['onset_s']} s", file=sys.stderr, flush=True)
 
-    records = RunFaultMatrix(experiment, scenario=scenario, seed=args.seed, echo=echo)
+    try:
+        records = RunFaultMatrix(experiment, scenario=scenario, seed=args.seed, echo=echo)
+    except BaseException as e:
+        if done:
+            e.written = [partial]
+        raise
     path = WriteFaultMatrix(records, folder / f"{experiment.name}.json")
+    partial.unlink(missing_ok=True)
     print(FormatFaultMatrix(records, f"fault matrix of {experiment.name}"))
     print(f"wrote {path}")
     return 0 if MatrixMet(records) else 1  # a matrix that misses its targets fails the command
@@ -360,7 +371,7 @@ def _Written(error) -> str:
     written = [str(p) for p in getattr(error, "written", ())]
     if not written:
         return ""
-    partial = all(p.endswith(".partial.npz") for p in written)
+    partial = all(p.endswith((".partial.npz", ".partial.json")) for p in written)
     return f"; {'partial results' if partial else 'wrote'} in {', '.join(written)}"
 
 

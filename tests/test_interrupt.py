@@ -118,3 +118,34 @@ def test_a_second_interrupt_waits_for_the_partial_results_to_be_saved(tmp_path):
     assert err.strip().endswith("results.partial.npz"), err
     r = Results.load(tmp_path / "ankle_ilc" / "results.partial.npz")
     assert r.incomplete and len(r["time"]) > 10
+
+
+def test_an_interrupted_fault_matrix_keeps_its_finished_rows(tmp_path):
+    """``rehab-drake faults`` writes each finished row to ``<experiment>.partial.json`` as it
+    comes: Ctrl-C after two rows leaves them, and says where."""
+    import json
+
+    env = dict(os.environ, MPLBACKEND="Agg", PYTHONUNBUFFERED="1")
+    command = [sys.executable, "-m", "rehab_drake.cli", "faults", "hman-path", "--out", str(tmp_path)]
+    process = subprocess.Popen(
+        [*command, "--scenario-text", "cycles: 4"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+    finished = 0
+    while finished < 2:
+        line = process.stderr.readline()
+        assert line, "the matrix ended before two rows"
+        finished += line.strip().startswith("done:")
+    process.send_signal(signal.SIGINT)
+    _, err = process.communicate(timeout=120)
+    partial = tmp_path / "faults" / "hman-path.partial.json"
+    assert process.returncode == 130 and f"partial results in {partial}" in err, err
+    rows = json.loads(partial.read_text())
+    assert (
+        len(rows) >= 2
+        and rows[0]["fault"] == "none"
+        and not (tmp_path / "faults" / "hman-path.json").exists()
+    )
