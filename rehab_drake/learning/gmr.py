@@ -64,12 +64,22 @@ class GmrModel:
     def n_components(self) -> int:
         return self.mixture.n_components
 
-    def to_arrays(self) -> dict:
-        """The mixture as plain arrays (``weights`` (M,), ``means`` (M, 2), ``covariances``
-        (M, 2, 2)), e.g. to keep the model with a run's Results; ``from_arrays`` rebuilds
+    def to_arrays(self, prefix: str = "") -> dict:
+        """The mixture as plain arrays (``<prefix>weights`` (M,), ``<prefix>means`` (M, 2),
+        ``<prefix>covariances`` (M, 2, 2)), e.g. to keep the model with a run's Results
+        under ``gmr_``; ``from_arrays`` (or ``from_mapping`` with the same prefix) rebuilds
         it, predicting bit for bit the same."""
         gm = self.mixture
-        return dict(weights=gm.weights_.copy(), means=gm.means_.copy(), covariances=gm.covariances_.copy())
+        arrays = dict(weights=gm.weights_.copy(), means=gm.means_.copy(), covariances=gm.covariances_.copy())
+        return {f"{prefix}{k}": v for k, v in arrays.items()}
+
+    @classmethod
+    def from_mapping(cls, arrays, prefix: str = "gmr_") -> "GmrModel":
+        """The model kept in ``arrays`` (a mapping such as a run's Results) by ``to_arrays``
+        with ``prefix``."""
+        return cls.from_arrays(
+            arrays[f"{prefix}weights"], arrays[f"{prefix}means"], arrays[f"{prefix}covariances"]
+        )
 
     @classmethod
     def from_arrays(cls, weights, means, covariances) -> "GmrModel":

@@ -130,7 +130,7 @@ def AnkleGmr(r: Results):
     """Stage 2's GMR (a GmrModel) from a run's Results (``gmr_*``, see ``RunAnkleSelfPaced``)."""
     from rehab_drake.learning.gmr import GmrModel
 
-    return GmrModel.from_arrays(r["gmr_weights"], r["gmr_means"], r["gmr_covariances"])
+    return GmrModel.from_mapping(r)
 
 
 def _RunStages(scenario, meshcat, progress, r: Results, state: dict) -> Results:
@@ -138,8 +138,8 @@ def _RunStages(scenario, meshcat, progress, r: Results, state: dict) -> Results:
     _, model = FitAnkleRdmp(scenario)
     r["demo_phase"], r["demo_force"], stops = AnkleDemonstrations(scenario, model, progress, state["trials"])
     gmr = fit_gmr(r["demo_phase"], r["demo_force"], n_components=scenario.n_components)
-    for key, value in gmr.to_arrays().items():
-        r[f"gmr_{key}"] = value
+    for key, value in gmr.to_arrays(prefix="gmr_").items():
+        r[key] = value
     # a healthy run through the gate (its foot unscaled, its own noise) must never reverse
     state["stage"] = "check_"
     built = MakeAnkleSelfPacedDiagram(scenario, model, gmr=gmr, injured=False)

@@ -222,8 +222,8 @@ def _RunStages(scenario, meshcat, progress, r: Results, state: dict):
         random_state=scenario.leg.patient_seed,
     )
     r.meta.update(wall_stage1=wall1, wall_stage2=time.perf_counter() - start)
-    for key, value in gmr.to_arrays().items():
-        r[f"gmr_{key}"] = value
+    for key, value in gmr.to_arrays(prefix="gmr_").items():
+        r[key] = value
     # -- healthy check: a sixth healthy trial through the gate -----------------------------
     trial = scenario.n_demonstrations
     if scenario.healthy_check:
@@ -284,4 +284,4 @@ def KneeGmr(r: Results):
     """Stage 2's GMR (a GmrModel) from a run's Results (``gmr_*``, see ``RunKneeSelfPaced``)."""
     from rehab_drake.learning.gmr import GmrModel
 
-    return GmrModel.from_arrays(r["gmr_weights"], r["gmr_means"], r["gmr_covariances"])
+    return GmrModel.from_mapping(r)

@@ -38,8 +38,8 @@ def RunSyntheticSelfPaced(
     results["demo_time"] = demo["time"]
     results["demo_phase"] = demo["phase"]
     results["demo_force"] = demo["force"]
-    for key, value in gmr.to_arrays().items():
-        results[f"gmr_{key}"] = value
+    for key, value in gmr.to_arrays(prefix="gmr_").items():
+        results[key] = value
     try:
         SimulateTo(simulator, scenario.duration, "impaired synthetic limb", progress)
         # collected inside the try: an interrupt now still leaves with the partial results
@@ -73,7 +73,7 @@ def WriteSyntheticSelfPacedFigures(r: Results, metrics, out) -> list:
     from rehab_drake.learning.gmr import GmrModel
 
     scenario = metrics.scenario
-    gmr = GmrModel.from_arrays(r.gmr_weights, r.gmr_means, r.gmr_covariances)
+    gmr = GmrModel.from_mapping(r)
     return WriteSelfPacedFigures(
         r,
         gmr,
